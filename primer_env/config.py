@@ -1,0 +1,203 @@
+"""The environment's settings, validated in one place.
+
+:class:`EnvConfig` holds every constructor argument of :class:`primer_env.env.UAVSwarmEnv`; a bad
+value raises ``ValueError`` naming the field and what it accepts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from primer_env.core.perception import PERCEPTION_MODES
+
+LATENCY_MODES = ("fixed", "measured")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of the UAV swarm environment (units: m, s, rad unless named otherwise).
+
+    Scenario:
+        scenario: ``"position_exchange"``, ``"single_trefoil"`` or ``"random"``.
+        num_drones: number of drones (``None``: the scenario's default).
+        num_obstacles: number of trefoil obstacles (``None``: the scenario's default).
+        radius: circle radius of the position exchange.
+        flight_height: nominal flight altitude.
+        obstacle_size: full edge of the cubic obstacle boxes.
+        drone_size: full edge of the cubic drone box.
+        max_obstacles / max_agents: observation slots (``None``: max(4, count)).
+    Time:
+        sim_dt: simulation step for dynamics, sensing and metrics.
+        decision_dt: time advanced by one ``step()`` (a multiple of ``sim_dt``).
+        max_time: episode time limit (truncation).
+        max_cycles: optional limit on ``step()`` calls (truncation; PettingZoo convention).
+    Planning cycle:
+        latency_mode: ``"fixed"`` (plans become available ``compute_latency`` after the decision)
+            or ``"measured"`` (after the wall-clock time the caller reports).
+        compute_latency: the fixed latency.
+        lookahead_min / lookahead_factor / lookahead_max: the replanning point A lies
+            ``clip(factor * (last latency + delta_max), min, max)`` ahead.
+        delta_max: bound of the random communication delay (and the delay-check length).
+        deconfliction: run Robust MADER's check and delay check.
+        backoff_steps: each drone's first decision, and its next decision after a reverted plan,
+            waits a random 0..backoff_steps steps: the drones' own phases, which break the
+            livelock of drones that keep proposing conflicting plans in lockstep.
+    Sensing:
+        perception: ``"tracking"`` or ``"oracle"``; detection_noise: detection sigma;
+        share_obstacles: share tracks between drones.
+        loc_error_sigma: drift rate of the localization error (m / sqrt(s));
+        loc_error_bound: per-axis bound of that error (0 disables it).
+        fov_x_deg / fov_y_deg / fov_depth: the camera frustum.
+    Limits and episode end:
+        v_max / a_max / j_max / yaw_rate_max: dynamic limits (metrics, violation penalty).
+        goal_tolerance: arrival radius; terminate_on_collision: end the episode at a collision.
+    Rewards (per drone per step):
+        reward_progress * (reduction of goal distance) + reward_arrival (once)
+        + reward_collision (if in collision) + reward_violation * (fraction of violating samples)
+        + reward_fov * (fraction of samples with an obstacle in view).
+    """
+
+    scenario: str = "position_exchange"
+    num_drones: int | None = None
+    num_obstacles: int | None = None
+    radius: float = 3.0
+    flight_height: float = 1.0
+    obstacle_size: float = 0.5
+    drone_size: float = 0.2
+    max_obstacles: int | None = None
+    max_agents: int | None = None
+    sim_dt: float = 0.01
+    decision_dt: float = 0.1
+    max_time: float = 30.0
+    max_cycles: int | None = None
+    latency_mode: str = "fixed"
+    compute_latency: float = 0.05
+    lookahead_min: float = 0.2
+    lookahead_factor: float = 2.5
+    lookahead_max: float = 2.0
+    delta_max: float = 0.05
+    deconfliction: bool = True
+    backoff_steps: int = 2
+    perception: str = "tracking"
+    detection_noise: float = 0.02
+    share_obstacles: bool = True
+    loc_error_sigma: float = 0.02
+    loc_error_bound: float = 0.05
+    fov_x_deg: float = 76.0
+    fov_y_deg: float = 47.0
+    fov_depth: float = 6.0
+    v_max: float = 2.0
+    a_max: float = 10.0
+    j_max: float = 30.0
+    yaw_rate_max: float = 6.28
+    goal_tolerance: float = 0.5
+    terminate_on_collision: bool = True
+    reward_progress: float = 1.0
+    reward_arrival: float = 10.0
+    reward_collision: float = -10.0
+    reward_violation: float = -0.1
+    reward_fov: float = 0.05
+
+    def __post_init__(self) -> None:
+        from primer_env.scenarios import SCENARIOS  # the registry lives with the scenarios
+
+        if self.scenario not in SCENARIOS:
+            raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}")
+        _positive(
+            self,
+            "radius",
+            "flight_height",
+            "obstacle_size",
+            "drone_size",
+            "sim_dt",
+            "decision_dt",
+            "max_time",
+            "lookahead_factor",
+            "fov_depth",
+            "v_max",
+            "a_max",
+            "j_max",
+            "yaw_rate_max",
+            "goal_tolerance",
+        )
+        _non_negative(
+            self,
+            "compute_latency",
+            "lookahead_min",
+            "delta_max",
+            "detection_noise",
+            "loc_error_sigma",
+            "loc_error_bound",
+        )
+        if not isinstance(self.backoff_steps, int) or self.backoff_steps < 0:
+            raise ValueError(f"backoff_steps must be an integer >= 0, got {self.backoff_steps!r}")
+        for name in ("num_drones", "num_obstacles", "max_obstacles", "max_agents", "max_cycles"):
+            val = getattr(self, name)
+            if val is not None and (not isinstance(val, int) or isinstance(val, bool)):
+                raise ValueError(f"{name} must be an integer or None, got {val!r}")
+        if self.num_drones is not None and self.num_drones < 1:
+            raise ValueError(f"num_drones must be >= 1, got {self.num_drones}")
+        if self.num_obstacles is not None and self.num_obstacles < 0:
+            raise ValueError(f"num_obstacles must be >= 0, got {self.num_obstacles}")
+        for name in ("max_obstacles", "max_agents", "max_cycles"):
+            val = getattr(self, name)
+            if val is not None and val < 1:
+                raise ValueError(f"{name} must be >= 1 or None, got {val}")
+        steps = self.decision_dt / self.sim_dt
+        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ValueError(
+                f"decision_dt must be a positive multiple of sim_dt={self.sim_dt}, got {self.decision_dt}"
+            )
+        if self.lookahead_max < self.lookahead_min:
+            raise ValueError(
+                f"lookahead_max must be >= lookahead_min={self.lookahead_min}, got {self.lookahead_max}"
+            )
+        if self.perception not in PERCEPTION_MODES:
+            raise ValueError(f"perception must be one of {PERCEPTION_MODES}, got {self.perception!r}")
+        if self.latency_mode not in LATENCY_MODES:
+            raise ValueError(f"latency_mode must be one of {LATENCY_MODES}, got {self.latency_mode!r}")
+        for name in ("fov_x_deg", "fov_y_deg"):
+            if not 0.0 < getattr(self, name) < 180.0:
+                raise ValueError(f"{name} must be in (0, 180) degrees, got {getattr(self, name)}")
+        for name in (
+            "reward_progress",
+            "reward_arrival",
+            "reward_collision",
+            "reward_violation",
+            "reward_fov",
+        ):
+            _finite(self, name)
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: object) -> EnvConfig:
+        """Build from keyword arguments; an unknown name raises ``ValueError`` listing the valid ones."""
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(kwargs) - names)
+        if unknown:
+            raise ValueError(f"unknown environment argument(s) {unknown}; accepted: {sorted(names)}")
+        return cls(**kwargs)  # type: ignore[arg-type]
+
+    @property
+    def substeps(self) -> int:
+        return round(self.decision_dt / self.sim_dt)
+
+
+def _finite(cfg: EnvConfig, name: str) -> None:
+    val = getattr(cfg, name)
+    if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val):
+        raise ValueError(f"{name} must be a finite number, got {val!r}")
+
+
+def _positive(cfg: EnvConfig, *names: str) -> None:
+    for name in names:
+        _finite(cfg, name)
+        if getattr(cfg, name) <= 0:
+            raise ValueError(f"{name} must be > 0, got {getattr(cfg, name)}")
+
+
+def _non_negative(cfg: EnvConfig, *names: str) -> None:
+    for name in names:
+        _finite(cfg, name)
+        if getattr(cfg, name) < 0:
+            raise ValueError(f"{name} must be >= 0, got {getattr(cfg, name)}")

@@ -1,0 +1,117 @@
+"""Camera attitude from the flat outputs and the limited field of view.
+
+The thrust axis of a multirotor is parallel to ``a + g e_z``; together with the yaw this fixes the
+attitude (the Hopf-fibration parametrization used by PANTHER/PRIMER). The camera looks along the
+body x axis; an obstacle is *in view* when its centre lies inside the pinhole frustum
+(``fov_x`` horizontal by ``fov_y`` vertical) and within ``depth`` metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+GRAVITY = 9.81
+
+
+def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
+    """Body-to-world rotation matrices from accelerations ``(n, 3)`` and yaws ``(n,)``.
+
+    ``R = R_abc @ R_z(yaw)`` where ``R_abc`` is the minimal rotation taking ``e_z`` to the thrust
+    axis ``(a + g e_z) / |a + g e_z|``. Free fall straight down (thrust axis ``-e_z``) is singular
+    for this chart; it is resolved by flipping about the x axis.
+    """
+    acc = np.atleast_2d(np.asarray(acc, dtype=float))
+    yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
+    xi = acc + np.array([0.0, 0.0, GRAVITY])
+    norm = np.linalg.norm(xi, axis=1, keepdims=True)
+    zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
+    a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
+    # Rodrigues form of the minimal rotation e_z -> zb, written without a division by sin.
+    k = 1.0 / np.maximum(1.0 + c, 1e-9)
+    r_abc = np.empty((len(zb), 3, 3))
+    r_abc[:, 0, 0] = 1.0 - a * a * k
+    r_abc[:, 0, 1] = -a * b * k
+    r_abc[:, 0, 2] = a
+    r_abc[:, 1, 0] = -a * b * k
+    r_abc[:, 1, 1] = 1.0 - b * b * k
+    r_abc[:, 1, 2] = b
+    r_abc[:, 2, 0] = -a
+    r_abc[:, 2, 1] = -b
+    r_abc[:, 2, 2] = c
+    flip = c < -1.0 + 1e-9
+    r_abc[flip] = np.diag([1.0, -1.0, -1.0])
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    r_yaw = np.zeros((len(yaw), 3, 3))
+    r_yaw[:, 0, 0], r_yaw[:, 0, 1] = cy, -sy
+    r_yaw[:, 1, 0], r_yaw[:, 1, 1] = sy, cy
+    r_yaw[:, 2, 2] = 1.0
+    return r_abc @ r_yaw
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole frustum along the body x axis.
+
+    Args:
+        fov_x_deg: full horizontal field of view in degrees, in (0, 180).
+        fov_y_deg: full vertical field of view in degrees, in (0, 180).
+        depth: maximum range in metres (> 0).
+    """
+
+    fov_x_deg: float = 76.0
+    fov_y_deg: float = 47.0
+    depth: float = 6.0
+
+    def __post_init__(self) -> None:
+        for name in ("fov_x_deg", "fov_y_deg"):
+            val = getattr(self, name)
+            if not 0.0 < val < 180.0:
+                raise ValueError(f"{name} must be in (0, 180) degrees, got {val}")
+        if not self.depth > 0:
+            raise ValueError(f"depth must be > 0 m, got {self.depth}")
+
+    @property
+    def tan_half_x(self) -> float:
+        return float(np.tan(np.deg2rad(self.fov_x_deg) / 2.0))
+
+    @property
+    def tan_half_y(self) -> float:
+        return float(np.tan(np.deg2rad(self.fov_y_deg) / 2.0))
+
+    def in_range(self, cam_pos: ArrayLike, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether each point is within ``depth`` of the camera; shape ``(n, m)``."""
+        cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
+        points = _points(points, len(cam_pos))
+        return np.linalg.norm(points - cam_pos[:, None, :], axis=-1) <= self.depth
+
+    def in_fov(self, rot: ArrayLike, cam_pos: ArrayLike, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether points are inside the frustum and in range.
+
+        Args:
+            rot: body-to-world rotations, shape ``(n, 3, 3)`` (or ``(3, 3)``).
+            cam_pos: camera positions, shape ``(n, 3)``.
+            points: world points, shape ``(n, m, 3)`` or ``(m, 3)`` (shared by all cameras).
+
+        Returns:
+            Boolean array of shape ``(n, m)``.
+        """
+        rot = np.asarray(rot, float).reshape(-1, 3, 3)
+        cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
+        points = _points(points, len(cam_pos))
+        rel = points - cam_pos[:, None, :]
+        body = np.einsum("nji,nmj->nmi", rot, rel)  # R^T (P - p)
+        x, y, z = body[..., 0], body[..., 1], body[..., 2]
+        ahead = x > 0.0
+        inside = (np.abs(y) <= self.tan_half_x * x) & (np.abs(z) <= self.tan_half_y * x)
+        return ahead & inside & (np.linalg.norm(rel, axis=-1) <= self.depth)
+
+
+def _points(points: ArrayLike, n: int) -> FloatArray:
+    points = np.asarray(points, float)
+    if points.ndim == 2:
+        points = np.broadcast_to(points, (n, *points.shape))
+    return points

@@ -1,0 +1,221 @@
+"""Episode metrics of DESIGN section 5 (one implementation for the env and the benchmark).
+
+Sampled at every simulation step of one episode; nothing is carried across episodes (build a new
+:class:`EpisodeMetrics` per episode).
+
+- ``compute_time_median_ms`` / ``_mean_ms``: wall time of each replanning call reported to the env.
+- ``success``: every drone within ``goal_tolerance`` of its goal before the time limit and no
+  collision (box overlap, true positions, drone-drone or drone-obstacle).
+- ``travel_time``: time at which the last drone arrived; if not all arrived, the elapsed time.
+- ``fov_rate``: among samples where some obstacle is within the camera's depth range, the fraction
+  where at least one such obstacle is inside the frustum (per drone-sample).
+- ``max_cont_fov_frames``: longest run of consecutive in-view samples, in frames of
+  ``frame_dt`` (0.1 s, the rate the original's bags were analysed at), averaged over drones.
+- ``transl_violation_rate`` / ``yaw_violation_rate``: fraction of drone-samples where some axis of
+  v, a or j exceeds its limit, or |yaw rate| exceeds its limit, by more than :data:`VIOLATION_TOL`
+  (relative). Both signs count.
+- ``plans_committed`` / ``plans_reverted`` / ``plans_late``: outcomes of the replanning cycles.
+- ``collisions_*``: colliding pair-samples (a pair in collision during one sample counts once).
+- ``cost``: the expert cost (:mod:`primer_env.core.cost`) of each drone's executed trajectory,
+  averaged over drones; ``acc_integral`` and ``jerk_integral`` are ``int |a| dt`` and ``int |j| dt``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from primer_env.core.cost import CostWeights
+
+#: Relative tolerance above a limit before a sample counts as a violation.
+VIOLATION_TOL = 1e-2
+
+METRIC_KEYS = (
+    "success",
+    "travel_time",
+    "all_arrived",
+    "collisions_drone_drone",
+    "collisions_drone_obstacle",
+    "fov_rate",
+    "max_cont_fov_frames",
+    "transl_violation_rate",
+    "yaw_violation_rate",
+    "compute_time_median_ms",
+    "compute_time_mean_ms",
+    "num_replans",
+    "cost",
+    "acc_integral",
+    "jerk_integral",
+    "duration",
+    "plans_committed",
+    "plans_reverted",
+    "plans_late",
+)
+
+
+@dataclass(frozen=True)
+class DynamicLimits:
+    """Per-axis limits (the paper's benchmark values): m/s, m/s^2, m/s^3, rad/s."""
+
+    v: float = 2.0
+    a: float = 10.0
+    j: float = 30.0
+    yaw_rate: float = 6.28
+
+    def __post_init__(self) -> None:
+        for name in ("v", "a", "j", "yaw_rate"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val > 0):
+                raise ValueError(f"limit {name!r} must be a finite number > 0, got {val}")
+
+    def violations(
+        self, v: ArrayLike, a: ArrayLike, j: ArrayLike, yaw_rate: ArrayLike
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Translational and yaw violation flags for samples with a trailing axis of 3."""
+        tol = 1.0 + VIOLATION_TOL
+        transl = (
+            np.any(np.abs(v) > self.v * tol, axis=-1)
+            | np.any(np.abs(a) > self.a * tol, axis=-1)
+            | np.any(np.abs(j) > self.j * tol, axis=-1)
+        )
+        return transl, np.abs(np.asarray(yaw_rate)) > self.yaw_rate * tol
+
+
+class EpisodeMetrics:
+    """Accumulates one episode's samples for ``num_drones`` drones.
+
+    Args:
+        num_drones: number of drones.
+        goals: goal positions, shape ``(num_drones, 3)``.
+        dt: the simulation step (seconds per sample).
+        limits: dynamic limits for the violation rates.
+        weights: cost weights for the executed-trajectory cost.
+        frame_dt: length of one "frame" for ``max_cont_fov_frames``.
+    """
+
+    def __init__(
+        self,
+        num_drones: int,
+        goals: ArrayLike,
+        dt: float,
+        limits: DynamicLimits,
+        weights: CostWeights,
+        frame_dt: float = 0.1,
+    ) -> None:
+        n = num_drones
+        self.n = n
+        self.goals = np.asarray(goals, float)
+        self.dt = float(dt)
+        self.limits = limits
+        self.weights = weights
+        self.frame_dt = frame_dt
+        self.samples = 0
+        self.range_count = np.zeros(n)
+        self.view_count = np.zeros(n)
+        self.run = np.zeros(n)
+        self.max_run = np.zeros(n)
+        self.transl_viol = np.zeros(n)
+        self.yaw_viol = np.zeros(n)
+        self.jerk_sq = np.zeros(n)
+        self.yaw_acc_sq = np.zeros(n)
+        self.fov_int = np.zeros(n)
+        self.acc_abs = np.zeros(n)
+        self.jerk_abs = np.zeros(n)
+        self.collisions_dd = 0
+        self.collisions_do = 0
+        self.compute_times: list[float] = []
+        self.outcomes = {"committed": 0, "reverted": 0, "late": 0}
+        self.arrival = np.full(n, np.nan)
+        self.t_end = 0.0
+        self.final_pos = np.zeros((n, 3))
+
+    def record(
+        self,
+        t: ArrayLike,
+        p: ArrayLike,
+        v: ArrayLike,
+        a: ArrayLike,
+        j: ArrayLike,
+        yaw_rate: ArrayLike,
+        yaw_acc: ArrayLike,
+        in_range: ArrayLike,
+        in_view: ArrayLike,
+        fov_integrand: ArrayLike,
+        collisions_dd: int,
+        collisions_do: int,
+    ) -> None:
+        """Add ``k`` samples: per-drone arrays with leading shape ``(k, n)``."""
+        t = np.atleast_1d(t)
+        self.samples += len(t)
+        self.t_end = float(t[-1])
+        self.final_pos = np.asarray(p)[-1]
+        transl, yaw = self.limits.violations(v, a, j, yaw_rate)
+        self.transl_viol += transl.sum(axis=0)
+        self.yaw_viol += yaw.sum(axis=0)
+        in_range = np.asarray(in_range, bool)
+        in_view = np.asarray(in_view, bool) & in_range
+        self.range_count += in_range.sum(axis=0)
+        self.view_count += in_view.sum(axis=0)
+        for row in in_view:
+            self.run = np.where(row, self.run + 1, 0)
+            self.max_run = np.maximum(self.max_run, self.run)
+        dt = self.dt
+        self.jerk_sq += dt * np.sum(np.asarray(j) ** 2, axis=(0, 2))
+        self.yaw_acc_sq += dt * np.sum(np.asarray(yaw_acc) ** 2, axis=0)
+        self.fov_int += dt * np.sum(fov_integrand, axis=0)
+        self.acc_abs += dt * np.linalg.norm(a, axis=-1).sum(axis=0)
+        self.jerk_abs += dt * np.linalg.norm(j, axis=-1).sum(axis=0)
+        self.collisions_dd += int(collisions_dd)
+        self.collisions_do += int(collisions_do)
+
+    def record_compute_time(self, seconds: float) -> None:
+        self.compute_times.append(float(seconds))
+
+    def record_outcome(self, outcome: str) -> None:
+        """Count a finished replanning cycle: ``"committed"``, ``"reverted"`` or ``"late"``."""
+        self.outcomes[outcome] += 1
+
+    def record_arrival(self, drone: int, t: float) -> None:
+        if np.isnan(self.arrival[drone]):
+            self.arrival[drone] = t
+
+    def summary(self) -> dict[str, float]:
+        """All metrics as floats (keys :data:`METRIC_KEYS`)."""
+        total = max(self.samples, 1)
+        arrived = bool(np.all(~np.isnan(self.arrival)))
+        travel = float(np.nanmax(self.arrival)) if arrived else self.t_end
+        w = self.weights
+        final_err = np.sum((self.final_pos - self.goals) ** 2, axis=1)
+        per_drone_cost = (
+            w.jerk * self.jerk_sq
+            + w.yaw * self.yaw_acc_sq
+            + w.fov * self.fov_int
+            + w.final * final_err
+            + w.time * travel
+        )
+        ranged = self.range_count.sum()
+        ct = np.asarray(self.compute_times) * 1e3
+        frames = self.max_run * self.dt / self.frame_dt
+        return {
+            "success": float(arrived and self.collisions_dd == 0 and self.collisions_do == 0),
+            "travel_time": travel,
+            "all_arrived": float(arrived),
+            "collisions_drone_drone": float(self.collisions_dd),
+            "collisions_drone_obstacle": float(self.collisions_do),
+            "fov_rate": float(self.view_count.sum() / ranged) if ranged else 0.0,
+            "max_cont_fov_frames": float(frames.mean()),
+            "transl_violation_rate": float(self.transl_viol.sum() / (total * self.n)),
+            "yaw_violation_rate": float(self.yaw_viol.sum() / (total * self.n)),
+            "compute_time_median_ms": float(np.median(ct)) if len(ct) else 0.0,
+            "compute_time_mean_ms": float(np.mean(ct)) if len(ct) else 0.0,
+            "num_replans": float(len(ct)),
+            "cost": float(per_drone_cost.mean()),
+            "acc_integral": float(self.acc_abs.mean()),
+            "jerk_integral": float(self.jerk_abs.mean()),
+            "duration": self.t_end,
+            "plans_committed": float(self.outcomes["committed"]),
+            "plans_reverted": float(self.outcomes["reverted"]),
+            "plans_late": float(self.outcomes["late"]),
+        }

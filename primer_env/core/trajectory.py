@@ -1,0 +1,360 @@
+"""The trajectory shared by the environment, the experts and the student (DESIGN section 3).
+
+A trajectory is a pair of clamped uniform B-splines on one knot vector over ``[0, T]``: position of
+degree 3 and yaw of degree 2, both with :data:`NUM_SEG` segments (10 position and 9 yaw control
+points). Continuity with the current state fixes position points ``q0..q2`` (from p, v, a) and yaw
+points ``y0, y1`` (from yaw, yaw rate); the end is at rest (``q7 = q8 = q9``, ``y7 = y8``). After
+``T`` the trajectory holds its end point (hover).
+
+**Action encoding** (22 numbers in ``[-1, 1]``; this module is the single home of the constants):
+
+===========  =====================================================================
+``0:15``     free position points ``q3..q7`` in frame f, row-major ``(x3, y3, z3, x4, ...)``,
+             divided by :data:`POS_SCALE`
+``15:21``    free yaw points ``y2..y7`` minus the current yaw, divided by :data:`YAW_SCALE`
+``21``       total time: ``T = T_MIN + (a + 1) / 2 * (T_MAX - T_MIN)``
+===========  =====================================================================
+
+Frame f has its origin at the drone's (estimated) position at the planning point and is rotated
+about z by the drone's yaw there.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from primer_env.core.bspline import BSpline
+
+FloatArray = NDArray[np.float64]
+
+NUM_SEG = 7
+POS_DEGREE = 3
+YAW_DEGREE = 2
+NUM_POS_CTRL = NUM_SEG + POS_DEGREE  # 10
+NUM_YAW_CTRL = NUM_SEG + YAW_DEGREE  # 9
+FREE_POS = slice(3, 8)  # q3..q7
+FREE_YAW = slice(2, 8)  # y2..y7
+NUM_FREE_POS = 5
+NUM_FREE_YAW = 6
+ACTION_DIM = 3 * NUM_FREE_POS + NUM_FREE_YAW + 1  # 22
+
+T_MIN = 0.3  # s; keeps derivatives finite
+T_MAX = 6.0  # s; the prediction horizon
+POS_SCALE = 25.0  # m
+YAW_SCALE = 10.0 * np.pi  # rad
+
+#: Observation scales (the env divides by these and clips to [-1, 1]).
+VEL_SCALE = 10.0  # m/s
+ACC_SCALE = 30.0  # m/s^2
+YAW_RATE_SCALE = 10.0  # rad/s
+GOAL_SCALE = 10.0  # m, the planning radius Ra
+BOX_SCALE = 3.0  # m
+
+_ACTION_TOL = 1e-6
+
+# _POWER_DERIVATIVE[nu] maps power coefficients (u^0..u^3) to those of the nu-th derivative in u.
+_POWER_DERIVATIVE = np.zeros((4, 4, 4))
+for _nu in range(4):
+    for _k in range(_nu, 4):
+        _POWER_DERIVATIVE[_nu, _k - _nu, _k] = np.prod(np.arange(_k - _nu + 1, _k + 1))
+
+
+@dataclass(frozen=True)
+class FlatState:
+    """Flat-output state of a drone: position, velocity, acceleration (world), yaw and yaw rate."""
+
+    p: FloatArray
+    v: FloatArray
+    a: FloatArray
+    yaw: float
+    yaw_rate: float
+
+    @staticmethod
+    def at_rest(p: ArrayLike, yaw: float = 0.0) -> FlatState:
+        return FlatState(np.asarray(p, float), np.zeros(3), np.zeros(3), float(yaw), 0.0)
+
+
+@functools.cache
+def _start_matrix(degree: int, r: int) -> FloatArray:
+    """Rows k = 0..r: the k-th derivative at t = 0 of a duration-1 spline in terms of c_0..c_r."""
+    n = NUM_SEG + degree
+    mat = np.empty((r + 1, r + 1))
+    for i in range(r + 1):
+        unit = np.zeros(n)
+        unit[i] = 1.0
+        spline = BSpline(unit, degree, 1.0)
+        for k in range(r + 1):
+            mat[k, i] = spline(0.0, nu=k)[0]
+    return mat
+
+
+@functools.cache
+def _start_inverse(degree: int, r: int) -> FloatArray:
+    return np.linalg.inv(_start_matrix(degree, r))
+
+
+@functools.cache
+def _sample_matrix() -> FloatArray:
+    """``(4, NUM_SEG, 4, 19)``: power coefficients of every derivative of both splines.
+
+    Maps the stacked control points (10 position, then 9 yaw) of a duration-1 trajectory to the
+    coefficients of ``u**k`` (k = 0..3) of the ``nu``-th derivative (nu = 0..3) in each segment.
+    """
+    n = NUM_POS_CTRL + NUM_YAW_CTRL
+    mat = np.zeros((4, NUM_SEG, 4, n))
+    for i in range(n):
+        unit = np.zeros(n)
+        unit[i] = 1.0
+        degree, ctrl = (
+            (POS_DEGREE, unit[:NUM_POS_CTRL]) if i < NUM_POS_CTRL else (YAW_DEGREE, unit[NUM_POS_CTRL:])
+        )
+        coeffs = np.zeros((NUM_SEG, 4))
+        coeffs[:, : degree + 1] = BSpline(ctrl, degree, float(NUM_SEG)).coeffs[:, :, 0]
+        mat[:, :, :, i] = np.einsum("dkl,sl->dsk", _POWER_DERIVATIVE, coeffs)
+    mat.setflags(write=False)
+    return mat
+
+
+def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
+    """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
+    pos_rhs = np.stack([state.p, state.v * duration, state.a * duration**2])
+    q = _start_inverse(POS_DEGREE, 2) @ pos_rhs
+    yaw_rhs = np.array([state.yaw, state.yaw_rate * duration])
+    y = _start_inverse(YAW_DEGREE, 1) @ yaw_rhs
+    return q, y
+
+
+def duration_from_action(a: float) -> float:
+    return T_MIN + (float(a) + 1.0) * 0.5 * (T_MAX - T_MIN)
+
+
+def action_from_duration(duration: float) -> float:
+    return 2.0 * (duration - T_MIN) / (T_MAX - T_MIN) - 1.0
+
+
+def yaw_rotation(yaw: float) -> FloatArray:
+    """Rotation about z by ``yaw`` (maps frame-f coordinates to world coordinates)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def validate_action(action: ArrayLike, name: str = "action") -> FloatArray:
+    """Return ``action`` as a float array, or raise ``ValueError`` naming what is accepted."""
+    arr = np.asarray(action, dtype=float)
+    if arr.shape != (ACTION_DIM,):
+        raise ValueError(f"{name} must have shape ({ACTION_DIM},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(
+            f"{name} must be finite, got non-finite entries at {np.where(~np.isfinite(arr))[0].tolist()}"
+        )
+    if np.any(np.abs(arr) > 1.0 + _ACTION_TOL):
+        raise ValueError(f"{name} entries must lie in [-1, 1], got min {arr.min():.4g} max {arr.max():.4g}")
+    return arr
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Position and yaw B-splines over ``[t0, t0 + duration]`` (absolute sim time), hover after.
+
+    Args:
+        pos_ctrl: world-frame position control points, shape ``(10, 3)``.
+        yaw_ctrl: yaw control points, shape ``(9,)``.
+        duration: total time ``T`` in seconds.
+        t0: absolute start time.
+    """
+
+    pos_ctrl: FloatArray
+    yaw_ctrl: FloatArray
+    duration: float
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        ctrl = np.zeros((NUM_POS_CTRL + NUM_YAW_CTRL, 4))
+        ctrl[:NUM_POS_CTRL, :3] = self.pos_ctrl
+        ctrl[NUM_POS_CTRL:, 3] = self.yaw_ctrl
+        h = self.duration / NUM_SEG
+        # _deriv[nu, seg, k, c] multiplies u**k in d^nu/dt^nu of column c (x, y, z, yaw) inside
+        # segment seg: one lookup and one product give every sampled quantity.
+        deriv = np.einsum("dski,ic->dskc", _sample_matrix(), ctrl)
+        deriv /= (h ** np.arange(4))[:, None, None, None]
+        object.__setattr__(self, "_deriv", deriv)
+
+    @functools.cached_property
+    def pos(self) -> BSpline:
+        """The position spline on local time ``[0, duration]``."""
+        return BSpline(self.pos_ctrl, POS_DEGREE, self.duration)
+
+    @functools.cached_property
+    def yaw(self) -> BSpline:
+        """The yaw spline on local time ``[0, duration]``."""
+        return BSpline(self.yaw_ctrl, YAW_DEGREE, self.duration)
+
+    @property
+    def t_end(self) -> float:
+        return self.t0 + self.duration
+
+    @staticmethod
+    def hover(p: ArrayLike, yaw: float, t0: float = 0.0) -> Trajectory:
+        p = np.asarray(p, float)
+        return Trajectory(np.tile(p, (NUM_POS_CTRL, 1)), np.full(NUM_YAW_CTRL, float(yaw)), T_MAX, t0)
+
+    @staticmethod
+    def from_action(action: ArrayLike, state: FlatState, t0: float) -> Trajectory:
+        """Build the trajectory that starts at ``state`` (time ``t0``) from a normalized action."""
+        a = validate_action(action)
+        duration = duration_from_action(a[21])
+        q_start, y_start = start_ctrl(state, duration)
+        free_f = a[:15].reshape(NUM_FREE_POS, 3) * POS_SCALE
+        free_w = free_f @ yaw_rotation(state.yaw).T + state.p
+        pos = np.vstack([q_start, free_w, free_w[-1], free_w[-1]])
+        yaw_free = state.yaw + a[15:21] * YAW_SCALE
+        yaw = np.concatenate([y_start, yaw_free, yaw_free[-1:]])
+        return Trajectory(pos, yaw, duration, t0)
+
+    def to_action(self, state: FlatState) -> FloatArray:
+        """The normalized action of this trajectory relative to ``state`` (its frame f)."""
+        free_w = self.pos_ctrl[FREE_POS]
+        free_f = (free_w - state.p) @ yaw_rotation(state.yaw)
+        out = np.empty(ACTION_DIM)
+        out[:15] = (free_f / POS_SCALE).ravel()
+        out[15:21] = (self.yaw_ctrl[FREE_YAW] - state.yaw) / YAW_SCALE
+        out[21] = action_from_duration(self.duration)
+        return out
+
+    def sample(self, t: ArrayLike) -> TrajectorySamples:
+        """Position, derivatives, yaw and yaw rate at absolute times ``t`` (hover after the end)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return TrajectorySamples.from_raw(self.raw_samples(t))
+
+    def raw_samples(self, t: FloatArray) -> FloatArray:
+        """Samples as one array ``(4, len(t), 4)``: derivative order x time x (x, y, z, yaw)."""
+        tau = t - self.t0
+        s = np.minimum(np.maximum(tau, 0.0), self.duration) * (NUM_SEG / self.duration)
+        seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
+        u = s - seg
+        powers = u[:, None] ** np.arange(4)
+        out = np.einsum("nk,dnkc->dnc", powers, self._deriv[:, seg])
+        out[1:] *= (tau < self.duration)[None, :, None]  # hover after the end
+        return out
+
+    def state_at(self, t: float) -> FlatState:
+        s = self.sample([t])
+        return FlatState(s.p[0], s.v[0], s.a[0], float(s.yaw[0]), float(s.yaw_rate[0]))
+
+
+@dataclass(frozen=True)
+class TrajectorySamples:
+    """Samples of a trajectory; arrays with a leading time axis."""
+
+    p: FloatArray
+    v: FloatArray
+    a: FloatArray
+    j: FloatArray
+    yaw: FloatArray
+    yaw_rate: FloatArray
+    yaw_acc: FloatArray
+
+    @staticmethod
+    def from_raw(out: FloatArray) -> TrajectorySamples:
+        return TrajectorySamples(
+            p=out[0, :, :3],
+            v=out[1, :, :3],
+            a=out[2, :, :3],
+            j=out[3, :, :3],
+            yaw=out[0, :, 3],
+            yaw_rate=out[1, :, 3],
+            yaw_acc=out[2, :, 3],
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A committed plan: trajectory ``pieces[i]`` is flown from ``switch_times[i]`` on.
+
+    Robust MADER commits a new trajectory from the replanning point A while the old one is still
+    flown until A; a plan is that concatenation, ending in a hover at the last piece's end point.
+    """
+
+    pieces: tuple[Trajectory, ...]
+    switch_times: tuple[float, ...]
+
+    @staticmethod
+    def single(traj: Trajectory) -> Plan:
+        return Plan((traj,), (traj.t0,))
+
+    def then(self, traj: Trajectory, t_switch: float, keep_after: float) -> Plan:
+        """This plan until ``t_switch``, then ``traj``; pieces that end before ``keep_after`` drop."""
+        pieces, switches = [], []
+        nxt = [*self.switch_times[1:], np.inf]
+        for piece, start, stop in zip(self.pieces, self.switch_times, nxt, strict=True):
+            if start >= t_switch:
+                break
+            if min(stop, t_switch) >= keep_after:
+                pieces.append(piece)
+                switches.append(start)
+        return Plan((*pieces, traj), (*switches, t_switch))
+
+    @property
+    def last(self) -> Trajectory:
+        return self.pieces[-1]
+
+    def piece_windows(self) -> list[tuple[Trajectory, float, float]]:
+        """Each piece with the absolute time window in which it is flown."""
+        nxt = [*self.switch_times[1:], np.inf]
+        return list(zip(self.pieces, self.switch_times, nxt, strict=True))
+
+    def sample(self, t: ArrayLike) -> TrajectorySamples:
+        """Samples at absolute times ``t``, each from the piece flown at that time."""
+        return TrajectorySamples.from_raw(self.raw_samples(np.atleast_1d(np.asarray(t, float))))
+
+    def raw_samples(self, t: FloatArray) -> FloatArray:
+        """Like :meth:`Trajectory.raw_samples`, piece by piece."""
+        if len(self.pieces) == 1:
+            return self.pieces[0].raw_samples(t)
+        idx = np.searchsorted(np.asarray(self.switch_times), t, side="right") - 1
+        idx = np.maximum(idx, 0)
+        if idx[0] == idx[-1] and np.all(idx == idx[0]):
+            return self.pieces[idx[0]].raw_samples(t)
+        out = np.empty((4, len(t), 4))
+        for i in np.unique(idx):
+            sel = idx == i
+            out[:, sel] = self.pieces[i].raw_samples(t[sel])
+        return out
+
+    def state_at(self, t: float) -> FlatState:
+        s = self.sample([t])
+        return FlatState(s.p[0], s.v[0], s.a[0], float(s.yaw[0]), float(s.yaw_rate[0]))
+
+
+def sample_plans(plans: list[Plan], t: ArrayLike) -> FloatArray:
+    """Raw samples of several plans in one batch: ``t`` ``(n, k)`` -> ``(4, n, k, 4)``.
+
+    The same values as ``plans[i].raw_samples(t[i])``, computed with one product for all plans
+    (the environment samples every drone's plan at every step).
+    """
+    t = np.asarray(t, dtype=float)
+    n, k = t.shape
+    pieces: list[Trajectory] = []
+    which = np.empty((n, k), dtype=np.int64)
+    for i, plan in enumerate(plans):
+        if len(plan.pieces) == 1:
+            which[i] = len(pieces)
+        else:
+            idx = np.searchsorted(np.asarray(plan.switch_times), t[i], side="right") - 1
+            which[i] = len(pieces) + np.maximum(idx, 0)
+        pieces.extend(plan.pieces)
+    t0 = np.array([p.t0 for p in pieces])[which]
+    dur = np.array([p.duration for p in pieces])[which]
+    tau = t - t0
+    s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
+    seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
+    u = s - seg
+    deriv = np.stack([p._deriv for p in pieces])  # (P, 4, NUM_SEG, 4, 4)
+    coeffs = deriv[which, :, seg]  # (n, k, 4, 4, 4): nu, power, column
+    out = np.einsum("nkp,nkdpc->dnkc", u[..., None] ** np.arange(4), coeffs)
+    out[1:] *= (tau < dur)[None, :, :, None]
+    return out

@@ -1,0 +1,161 @@
+"""Encoding of one drone's observation (DESIGN section 4), and the matching Gymnasium space.
+
+All entries are divided by the scales in :mod:`primer_env.core.trajectory` and clipped to
+``[-1, 1]`` (a wild trajectory can exceed the scales; the raw values are in the infos/metrics).
+
+``own`` (11): velocity (3), acceleration (3), yaw rate (1) in frame f, goal in frame f clipped to
+    :data:`~primer_env.core.trajectory.GOAL_SCALE` (3), decision-due flag (1).
+``obstacles`` (max_obstacles x 33) and ``agents`` (max_agents x 33): per slot the 10 control
+    points (row-major ``x0, y0, z0, x1, ...``) of a cubic clamped B-spline with 7 segments fitted by
+    least squares to the predicted centre over the next :data:`HORIZON` seconds, in frame f, divided
+    by ``POS_SCALE``; then the box's full edge lengths divided by ``BOX_SCALE``. Slots are sorted
+    nearest first (distance at the planning time); unused slots are zero.
+``obstacles_mask`` / ``agents_mask``: 1 for a filled slot, 0 for padding.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from primer_env.core.bspline import BSpline
+from primer_env.core.trajectory import (
+    ACC_SCALE,
+    BOX_SCALE,
+    GOAL_SCALE,
+    NUM_POS_CTRL,
+    POS_DEGREE,
+    POS_SCALE,
+    T_MAX,
+    VEL_SCALE,
+    YAW_RATE_SCALE,
+)
+
+FloatArray = NDArray[np.float64]
+OWN_DIM = 11
+SLOT_DIM = 3 * NUM_POS_CTRL + 3  # 33
+HORIZON = T_MAX
+NUM_FIT_SAMPLES = 20
+#: Sample times (relative to the planning time) at which predictions are fitted.
+FIT_TIMES = np.linspace(0.0, HORIZON, NUM_FIT_SAMPLES)
+
+
+@functools.cache
+def _fit_matrix() -> FloatArray:
+    """Least-squares map from the 20 samples to the 10 control points."""
+    unit = np.eye(NUM_POS_CTRL)
+    basis = np.stack([BSpline(unit[i], POS_DEGREE, HORIZON)(FIT_TIMES) for i in range(NUM_POS_CTRL)], axis=1)
+    mat = np.linalg.pinv(basis)
+    mat.setflags(write=False)
+    return mat
+
+
+def fit_ctrl(samples: FloatArray) -> FloatArray:
+    """Control points ``(k, 10, 3)`` fitted to centre samples ``(k, 20, 3)`` at :data:`FIT_TIMES`."""
+    return np.einsum("cs,ksd->kcd", _fit_matrix(), samples)
+
+
+def decode_ctrl(slot: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Inverse of the slot encoding: control points in frame f ``(10, 3)`` and box size ``(3,)``."""
+    slot = np.asarray(slot, float)
+    return slot[:30].reshape(NUM_POS_CTRL, 3) * POS_SCALE, slot[30:33] * BOX_SCALE
+
+
+def observation_space(max_obstacles: int, max_agents: int) -> spaces.Dict:
+    def box(*shape: int, low: float = -1.0) -> spaces.Box:
+        return spaces.Box(low, 1.0, shape=shape, dtype=np.float32)
+
+    return spaces.Dict(
+        {
+            "own": box(OWN_DIM),
+            "obstacles": box(max_obstacles, SLOT_DIM),
+            "obstacles_mask": box(max_obstacles, low=0.0),
+            "agents": box(max_agents, SLOT_DIM),
+            "agents_mask": box(max_agents, low=0.0),
+        }
+    )
+
+
+def yaw_rotations(yaw: FloatArray) -> FloatArray:
+    """Rotations about z, shape ``(n, 3, 3)`` (frame f to world)."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    rot = np.zeros((len(yaw), 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
+    rot[:, 2, 2] = 1.0
+    return rot
+
+
+def encode_own(
+    p: FloatArray,
+    v: FloatArray,
+    a: FloatArray,
+    yaw: FloatArray,
+    yaw_rate: FloatArray,
+    goal: FloatArray,
+    due: FloatArray,
+) -> FloatArray:
+    """The ``own`` entries of ``n`` drones from their states at A: shape ``(n, 11)``."""
+    rot = yaw_rotations(yaw)
+    to_f = lambda x: np.einsum("ni,nij->nj", x, rot)  # noqa: E731  (x @ R per drone)
+    g = to_f(goal - p)
+    dist = np.linalg.norm(g, axis=1, keepdims=True)
+    g = g * np.minimum(1.0, GOAL_SCALE / np.maximum(dist, 1e-12))
+    own = np.concatenate(
+        [
+            to_f(v) / VEL_SCALE,
+            to_f(a) / ACC_SCALE,
+            yaw_rate[:, None] / YAW_RATE_SCALE,
+            g / GOAL_SCALE,
+            due[:, None].astype(float),
+        ],
+        axis=1,
+    )
+    return np.clip(own, -1.0, 1.0)
+
+
+def encode_slots(
+    samples: FloatArray,
+    valid: NDArray[np.bool_],
+    sizes: FloatArray,
+    p: FloatArray,
+    yaw: FloatArray,
+    max_slots: int,
+    what: str,
+) -> tuple[FloatArray, FloatArray]:
+    """Encode predicted centres into padded, nearest-first slots for ``n`` drones at once.
+
+    Args:
+        samples: world-frame centres at :data:`FIT_TIMES` after each drone's A, ``(n, k, 20, 3)``.
+        valid: which of the ``k`` entries each drone knows, ``(n, k)``.
+        sizes: box sizes, ``(n, k, 3)``.
+        p, yaw: each drone's position and yaw at A (the origin and rotation of its frame f).
+        max_slots: slots in the observation; more valid entries raise ``ValueError``.
+        what: name of the entries, for the error message.
+
+    Returns:
+        ``slots`` ``(n, max_slots, 33)`` and ``mask`` ``(n, max_slots)``.
+    """
+    n, k = valid.shape
+    slots = np.zeros((n, max_slots, SLOT_DIM))
+    mask = np.zeros((n, max_slots))
+    if k == 0 or not valid.any():
+        return slots, mask
+    counts = valid.sum(axis=1)
+    if counts.max() > max_slots:
+        raise ValueError(f"{counts.max()} {what} do not fit in {max_slots} observation slots")
+    local = np.einsum("nkti,nij->nktj", samples - p[:, None, None, :], yaw_rotations(yaw))
+    dist = np.where(valid, np.linalg.norm(local[:, :, 0], axis=-1), np.inf)
+    order = np.argsort(dist, axis=1, kind="stable")[:, :max_slots]
+    keep = np.take_along_axis(valid, order, axis=1)
+    local = np.take_along_axis(local, order[:, :, None, None], axis=1)
+    sizes = np.take_along_axis(sizes, order[:, :, None], axis=1)
+    used = order.shape[1]
+    ctrl = np.einsum("cs,nksd->nkcd", _fit_matrix(), local).reshape(n, used, 30)
+    slots[:, :used, :30] = ctrl / POS_SCALE
+    slots[:, :used, 30:] = sizes / BOX_SCALE
+    slots[:, :used] *= keep[:, :, None]
+    mask[:, :used] = keep
+    return np.clip(slots, -1.0, 1.0), mask

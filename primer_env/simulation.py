@@ -1,0 +1,359 @@
+"""The world of one episode: drones flying committed plans, obstacles, sensing, messages, metrics.
+
+:class:`Swarm` is the physics/scenario layer under the PettingZoo API (:mod:`primer_env.env`). It
+knows nothing of agents' names or spaces: drones are indices ``0..n-1``.
+
+One :meth:`Swarm.advance` covers ``decision_dt`` in ``substeps`` simulation steps of ``sim_dt``.
+Discrete events (message arrivals, plan availability, delay-check ends) are processed first, in time
+order at simulation-step resolution; they can only change a plan from its replanning point A on,
+which lies after the commit, so sampling the final committed plans afterwards gives exactly what each
+drone flew. Continuous quantities (positions, camera, collisions, detections, metrics) are then
+computed for all substeps at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from primer_env.config import EnvConfig
+from primer_env.core.camera import Camera, attitude_from_flat
+from primer_env.core.comm import MessageBus
+from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate
+from primer_env.core.deconfliction import Deconflictor, PlanStatus
+from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
+from primer_env.core.perception import Perception, PerceptionConfig
+from primer_env.core.trajectory import FlatState, Plan, Trajectory, sample_plans
+from primer_env.observation import FIT_TIMES, encode_own, encode_slots
+from primer_env.scenarios import Scenario
+
+FloatArray = NDArray[np.float64]
+_OUTCOMES = {
+    PlanStatus.COMMITTED: "committed",
+    PlanStatus.CONFLICT: "reverted",
+    PlanStatus.LATE: "late",
+}
+
+
+@dataclass(frozen=True)
+class DecisionContext:
+    """What a drone plans from: the replanning point A (time and state) and whether it is due."""
+
+    t_decision: float
+    t_a: float
+    state: FlatState
+    due: bool
+
+
+@dataclass
+class StepResult:
+    """Per-drone outcomes of one ``advance`` (arrays of length ``n``)."""
+
+    progress: FloatArray
+    arrived_now: NDArray[np.bool_]
+    collision: NDArray[np.bool_]
+    violation_frac: FloatArray
+    fov_frac: FloatArray
+    in_fov_count: NDArray[np.int64]
+    transl_violation: NDArray[np.bool_]
+    yaw_violation: NDArray[np.bool_]
+    any_collision: bool
+
+
+class Swarm:
+    """The state of one episode.
+
+    Args:
+        cfg: the environment settings.
+        scenario: initial conditions (drone starts and goals, obstacles).
+        rng: the episode's random generator (delays, noise, localization error).
+    """
+
+    def __init__(self, cfg: EnvConfig, scenario: Scenario, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self.scenario = scenario
+        self.n = len(scenario.starts)
+        self.obstacles = scenario.obstacles
+        self.goals = scenario.goals
+        self.rng = rng
+        self.t = 0.0
+        self.steps = 0
+        self.bus = MessageBus(self.n, cfg.delta_max, rng)
+        margin = cfg.drone_size + 2.0 * cfg.loc_error_bound
+        self.decon = [Deconflictor(i, margin, cfg.delta_max, cfg.deconfliction) for i in range(self.n)]
+        for i, d in enumerate(self.decon):
+            hover = Trajectory.hover(scenario.starts[i], scenario.start_yaw[i], 0.0)
+            d.start(Plan.single(hover), 0.0, self.bus)
+        for receiver, msg in self.bus.pop_due(np.inf):  # everyone knows the start hovers
+            self.decon[receiver].receive(msg, 0.0, self.bus)
+        self.perception = Perception(
+            self.n,
+            self.obstacles,
+            PerceptionConfig(mode=cfg.perception, noise_sigma=cfg.detection_noise, share=cfg.share_obstacles),
+        )
+        self.camera = Camera(cfg.fov_x_deg, cfg.fov_y_deg, cfg.fov_depth)
+        self.limits = DynamicLimits(cfg.v_max, cfg.a_max, cfg.j_max, cfg.yaw_rate_max)
+        self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
+        self.loc_error = np.zeros((self.n, 3))
+        self.true_pos = scenario.starts.copy()
+        self.rot = attitude_from_flat(np.zeros((self.n, 3)), scenario.start_yaw)
+        self.arrived = np.zeros(self.n, dtype=bool)
+        self.last_latency = np.full(self.n, cfg.compute_latency)
+        self.last_compute_time = np.zeros(self.n)
+        self.last_status = np.full(self.n, int(PlanStatus.NONE))
+        self._track_seq = 0
+        self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
+        self.contexts = self._contexts()
+
+    # -- decisions ---------------------------------------------------------------------------
+    def decision_due(self, i: int) -> bool:
+        return not self.decon[i].busy and not self.arrived[i] and self.steps >= self.wait_until[i]
+
+    def lookahead(self, i: int) -> float:
+        """How far ahead of the decision the replanning point A lies (whole simulation steps)."""
+        cfg = self.cfg
+        raw = cfg.lookahead_factor * (self.last_latency[i] + cfg.delta_max)
+        raw = min(max(raw, cfg.lookahead_min), cfg.lookahead_max)
+        return float(np.ceil(raw / cfg.sim_dt - 1e-9) * cfg.sim_dt)
+
+    def _contexts(self) -> list[DecisionContext]:
+        due = [self.decision_due(i) for i in range(self.n)]
+        t_a = [self.t + self.lookahead(i) if due[i] else self.t for i in range(self.n)]
+        raw = sample_plans([d.committed for d in self.decon], np.array(t_a)[:, None])[:, :, 0]
+        return [
+            DecisionContext(
+                self.t,
+                t_a[i],
+                FlatState(
+                    raw[0, i, :3],
+                    raw[1, i, :3],
+                    raw[2, i, :3],
+                    float(raw[0, i, 3]),
+                    float(raw[1, i, 3]),
+                ),
+                due[i],
+            )
+            for i in range(self.n)
+        ]
+
+    def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
+        """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
+        ctx = self.contexts[i]
+        if not ctx.due:
+            return False
+        traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
+        self.decon[i].submit(traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
+        self.last_latency[i] = latency
+        self.last_status[i] = int(PlanStatus.COMPUTING)
+        if compute_time is not None:
+            self.last_compute_time[i] = compute_time
+            self.metrics.record_compute_time(compute_time)
+        return True
+
+    # -- simulation --------------------------------------------------------------------------
+    def advance(self) -> StepResult:
+        cfg = self.cfg
+        k = cfg.substeps
+        # Times from integer counters: no drift of the sim clock over long episodes.
+        ts = (self.steps * k + np.arange(1, k + 1)) * cfg.sim_dt
+        self._run_events(ts)
+        dist_before = np.linalg.norm(self.true_pos - self.goals, axis=1)
+
+        plans = [d.committed for d in self.decon]
+        raw = sample_plans(plans, np.broadcast_to(ts, (self.n, k))).transpose(0, 2, 1, 3)
+        p, v, a, j = raw[0, ..., :3], raw[1, ..., :3], raw[2, ..., :3], raw[3, ..., :3]
+        yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
+        err = self._drift_errors(k)  # (k, n, 3)
+        true_pos = p - err
+
+        obs_pos = self.obstacles.position(ts)  # (k, m, 3)
+        n, m = self.n, self.obstacles.num
+        rot = attitude_from_flat(a.reshape(-1, 3), yaw.reshape(-1))
+        cam = true_pos.reshape(-1, 3)
+        pts = np.repeat(obs_pos, n, axis=0)  # (k*n, m, 3)
+        if m:
+            in_view = self.camera.in_fov(rot, cam, pts).reshape(k, n, m)
+            in_range = self.camera.in_range(cam, pts).reshape(k, n, m)
+            integrand = fov_rate(cos_off_axis(rot, cam, pts), cfg.fov_x_deg).reshape(k, n)
+            self._detect(ts, in_view, obs_pos, err)
+        else:
+            in_view = in_range = np.zeros((k, n, 0), dtype=bool)
+            integrand = np.zeros((k, n))
+
+        dd = np.all(np.abs(true_pos[:, :, None] - true_pos[:, None]) < cfg.drone_size, axis=-1)
+        dd &= ~np.eye(n, dtype=bool)
+        reach = (cfg.drone_size + self.obstacles.size) / 2.0  # (m, 3)
+        do = np.all(np.abs(true_pos[:, :, None] - obs_pos[:, None]) < reach[None, None], axis=-1)
+        collision = dd.any(axis=(0, 2)) | do.any(axis=(0, 2))
+
+        transl, yawv = self.limits.violations(v, a, j, yaw_rate)
+        self.metrics.record(
+            ts,
+            true_pos,
+            v,
+            a,
+            j,
+            yaw_rate,
+            yaw_acc,
+            in_range.any(-1),
+            in_view.any(-1),
+            integrand,
+            int(np.triu(dd).sum()),
+            int(do.sum()),
+        )
+        arrived_now = self._arrivals(ts, true_pos)
+
+        self.t = float(ts[-1])
+        self.steps += 1
+        self.true_pos = true_pos[-1]
+        self.rot = rot.reshape(k, n, 3, 3)[-1]
+        self._share_tracks(in_view.any(axis=(0, 2)))
+        self.contexts = self._contexts()
+        return StepResult(
+            progress=dist_before - np.linalg.norm(self.true_pos - self.goals, axis=1),
+            arrived_now=arrived_now,
+            collision=collision,
+            violation_frac=(transl | yawv).mean(axis=0),
+            fov_frac=(in_view & in_range).any(-1).mean(axis=0),
+            in_fov_count=in_view[-1].sum(axis=-1),
+            transl_violation=transl.any(axis=0),
+            yaw_violation=yawv.any(axis=0),
+            any_collision=bool(collision.any()),
+        )
+
+    def _set_status(self, i: int, status: PlanStatus) -> None:
+        self.last_status[i] = int(status)
+        self.metrics.record_outcome(_OUTCOMES[status])
+        if status in (PlanStatus.CONFLICT, PlanStatus.LATE) and self.cfg.backoff_steps:
+            self.wait_until[i] = self.steps + 1 + self.rng.integers(0, self.cfg.backoff_steps + 1)
+
+    def _run_events(self, ts: FloatArray) -> None:
+        bus = self.bus
+        for tk in ts:
+            if min([bus.next_arrival()] + [d.next_event_time() for d in self.decon]) > tk:
+                continue
+            # Drone by drone, delivering in between: a zero-delay message sent by one drone is
+            # seen by the next one within the same simulation step.
+            for i, d in enumerate(self.decon):
+                if bus.next_arrival() <= tk:
+                    self._deliver(tk)
+                if d.next_event_time() <= tk:
+                    status = d.advance(tk, bus)
+                    if status is not None:
+                        self._set_status(i, status)
+            if bus.next_arrival() <= tk:
+                self._deliver(tk)
+
+    def _deliver(self, t: float) -> None:
+        for receiver, msg in self.bus.pop_due(t):
+            if msg.kind == "trajectory":
+                status = self.decon[receiver].receive(msg, t, self.bus)
+                if status is not None:
+                    self._set_status(receiver, status)
+            else:
+                self.perception.receive_share(receiver, msg.payload)
+
+    def _drift_errors(self, k: int) -> FloatArray:
+        """Bounded random-walk localization errors (estimate minus truth) at the k substeps."""
+        bound = self.cfg.loc_error_bound
+        out = np.zeros((k, self.n, 3))
+        if bound == 0.0:
+            return out
+        steps = self.rng.normal(0.0, self.cfg.loc_error_sigma * np.sqrt(self.cfg.sim_dt), (k, self.n, 3))
+        e = self.loc_error
+        for i in range(k):
+            e = e + steps[i]
+            e = np.where(e > bound, 2 * bound - e, e)  # reflect at the bounds
+            e = np.where(e < -bound, -2 * bound - e, e)
+            out[i] = e = np.clip(e, -bound, bound)  # reflection of a step > 2 bound
+        self.loc_error = e
+        return out
+
+    def _detect(self, ts: FloatArray, seen: NDArray[np.bool_], obs_pos: FloatArray, err: FloatArray) -> None:
+        if self.perception.oracle or not seen.any():
+            return
+        noise = self.rng.normal(0.0, self.cfg.detection_noise, (*seen.shape, 3))
+        measured = obs_pos[:, None] + err[:, :, None] + noise
+        self.perception.detect(ts, seen, measured)
+
+    def _share_tracks(self, saw: NDArray[np.bool_]) -> None:
+        if not self.cfg.share_obstacles or self.perception.oracle or self.n == 1:
+            return
+        for i in np.nonzero(saw)[0]:
+            self._track_seq += 1
+            self.bus.broadcast(
+                self.t, int(i), "tracks", self._track_seq, self.perception.share_payload(int(i))
+            )
+
+    def _arrivals(self, ts: FloatArray, true_pos: FloatArray) -> NDArray[np.bool_]:
+        tol = self.cfg.goal_tolerance
+        ends = np.array([d.committed.last.pos_ctrl[-1] for d in self.decon])
+        plan_ok = np.linalg.norm(ends - self.goals, axis=1) <= tol
+        close = np.linalg.norm(true_pos - self.goals[None], axis=-1) <= tol  # (k, n)
+        now = np.zeros(self.n, dtype=bool)
+        for i in np.nonzero(~self.arrived & plan_ok & close.any(axis=0))[0]:
+            self.arrived[i] = now[i] = True
+            self.metrics.record_arrival(int(i), float(ts[np.argmax(close[:, i])]))
+        return now
+
+    # -- observation -------------------------------------------------------------------------
+    def observe_all(self, max_obstacles: int, max_agents: int) -> dict[str, FloatArray]:
+        """Every drone's observation, stacked: each entry has a leading axis of ``n``."""
+        n, m = self.n, self.obstacles.num
+        ctx = self.contexts
+        t_a = np.array([c.t_a for c in ctx])
+        p = np.array([c.state.p for c in ctx])
+        yaw = np.array([c.state.yaw for c in ctx])
+
+        obst = np.zeros((n, m, len(FIT_TIMES), 3))
+        obst_valid = np.zeros((n, m), dtype=bool)
+        for i in range(n):
+            ids, pred = self.perception.predict(i, self.t, t_a[i] + FIT_TIMES, self.loc_error[i])
+            obst[i, ids] = pred
+            obst_valid[i, ids] = True
+        obst_sizes = np.broadcast_to(self.obstacles.size, (n, m, 3))
+
+        agents = np.zeros((n, n, len(FIT_TIMES), 3))
+        agents_valid = np.zeros((n, n), dtype=bool)
+        # Drones mostly share A and hold the same plans of the others: sample each pair once.
+        unique: dict[tuple[int, float], int] = {}
+        plans, times, slots = [], [], []
+        for i in range(n):
+            for j, (_, msg) in self.decon[i].received.items():
+                key = (id(msg.committed), float(t_a[i]))
+                if key not in unique:
+                    unique[key] = len(plans)
+                    plans.append(msg.committed)
+                    times.append(t_a[i] + FIT_TIMES)
+                slots.append((i, j, unique[key]))
+        if plans:
+            pos = sample_plans(plans, np.array(times))[0, :, :, :3]
+            ii, jj, kk = np.array(slots).T
+            agents[ii, jj] = pos[kk]
+            agents_valid[ii, jj] = True
+        agent_sizes = np.full((n, n, 3), self.cfg.drone_size)
+
+        obstacles, obstacles_mask = encode_slots(
+            obst, obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles"
+        )
+        agent_slots, agents_mask = encode_slots(
+            agents, agents_valid, agent_sizes, p, yaw, max_agents, "agents"
+        )
+        own = encode_own(
+            p,
+            np.array([c.state.v for c in ctx]),
+            np.array([c.state.a for c in ctx]),
+            yaw,
+            np.array([c.state.yaw_rate for c in ctx]),
+            self.goals,
+            np.array([c.due for c in ctx]),
+        )
+        return {
+            "own": own,
+            "obstacles": obstacles,
+            "obstacles_mask": obstacles_mask,
+            "agents": agent_slots,
+            "agents_mask": agents_mask,
+        }

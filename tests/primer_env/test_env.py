@@ -1,0 +1,211 @@
+"""The PettingZoo / Gymnasium face of the simulator: API conformance, determinism, bad input."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium
+import numpy as np
+import pettingzoo
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pettingzoo.test import api_test, parallel_api_test, render_test
+
+import primer_env
+from primer_env.core.deconfliction import PlanStatus
+from primer_env.env import INFO_KEYS
+
+SCENARIOS = [
+    {"scenario": "position_exchange"},
+    {"scenario": "position_exchange", "num_drones": 1, "num_obstacles": 2},
+    {"scenario": "single_trefoil"},
+    {"scenario": "random", "num_drones": 3, "num_obstacles": 3},
+    {"scenario": "position_exchange", "perception": "oracle", "deconfliction": False},
+]
+
+
+@pytest.mark.parametrize("kwargs", SCENARIOS, ids=lambda k: "-".join(map(str, k.values())))
+def test_parallel_api(kwargs: dict) -> None:
+    parallel_api_test(primer_env.parallel_env(**kwargs), num_cycles=200)
+
+
+def test_aec_api_and_render() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # Dict observations: PettingZoo's advisory warnings
+        api_test(primer_env.env(), num_cycles=100)
+    render_test(lambda render_mode=None: primer_env.env(render_mode=render_mode))
+
+
+def test_single_agent_view_passes_gymnasium_checker() -> None:
+    env = gymnasium.make("primer/UAVSingle-v0")
+    check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert set(info) == set(INFO_KEYS)
+
+
+def test_registries() -> None:
+    env = pettingzoo.make("parallel", "primer/UAVSwarm-v0", num_drones=2)
+    assert env.possible_agents == ["drone_0", "drone_1"]
+    aec = pettingzoo.make("aec", "primer/UAVSwarm-v0")
+    aec.reset(seed=0)
+    assert aec.agent_selection == "drone_0"
+    assert isinstance(primer_env.raw_env(), pettingzoo.ParallelEnv)
+
+
+def _rollout(seed: int, steps: int) -> list:
+    env = primer_env.parallel_env(
+        num_drones=3, num_obstacles=2, terminate_on_collision=False, max_time=1000.0
+    )
+    rng = np.random.default_rng(seed + 1)
+    obs, infos = env.reset(seed=seed)
+    trace = [(obs, infos)]
+    for _ in range(steps):
+        actions = {a: rng.uniform(-0.1, 0.1, 22) for a in env.agents}
+        trace.append(env.step(actions))
+    return trace
+
+
+def _equal(a, b) -> bool:
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (tuple, list)):
+        return len(a) == len(b) and all(_equal(x, y) for x, y in zip(a, b, strict=True))
+    return bool(np.array_equal(a, b))
+
+
+def test_determinism_over_300_steps() -> None:
+    first, second = _rollout(7, 300), _rollout(7, 300)
+    assert _equal(first, second)
+    assert not _equal(first[-1][0], _rollout(8, 300)[-1][0])  # the seed matters
+
+
+def test_infos_are_numeric_with_fixed_keys() -> None:
+    env = primer_env.parallel_env()
+    _, infos = env.reset(seed=0)
+    for _ in range(5):
+        for info in infos.values():
+            assert tuple(info) == INFO_KEYS
+            assert all(isinstance(v, float) for v in info.values())
+        _, _, _, _, infos = env.step({a: np.zeros(22) for a in env.agents})
+
+
+def test_spaces_identical_objects_and_obs_in_space() -> None:
+    env = primer_env.parallel_env(num_drones=3, num_obstacles=2)
+    assert env.observation_space("drone_0") is env.observation_space("drone_2")
+    assert env.action_space("drone_1") is env.action_space("drone_1")
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        for o in obs.values():
+            assert env.observation_space("drone_0").contains(o)
+        obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+def test_partial_action_dict_and_ignored_actions() -> None:
+    env = primer_env.parallel_env(num_drones=2, num_obstacles=0, backoff_steps=0)
+    env.reset(seed=0)
+    _, _, _, _, infos = env.step({"drone_0": np.zeros(22)})  # drone_1 does nothing
+    assert infos["drone_1"]["plan_status"] == PlanStatus.NONE
+    assert infos["drone_0"]["plan_status"] != PlanStatus.NONE
+
+
+def test_late_plan_is_discarded() -> None:
+    env = primer_env.parallel_env(
+        num_drones=1, num_obstacles=0, latency_mode="measured", backoff_steps=0
+    )
+    _, infos = env.reset(seed=0)
+    statuses = []
+    for _ in range(6):
+        actions = {}
+        if infos["drone_0"]["decision_due"]:
+            # Slower than the replanning point allows (the lookahead lags the latency).
+            env.set_compute_time("drone_0", infos["drone_0"]["lookahead"] + 0.2)
+            actions["drone_0"] = np.full(22, 0.01)
+        _, _, _, _, infos = env.step(actions)
+        statuses.append(infos["drone_0"]["plan_status"])
+    assert PlanStatus.LATE in statuses
+    assert env.metrics()["plans_late"] >= 1
+
+
+def test_measured_latency_requires_reported_time() -> None:
+    env = primer_env.parallel_env(num_drones=1, latency_mode="measured", backoff_steps=0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="set_compute_time"):
+        env.step({"drone_0": np.zeros(22)})
+
+
+def test_pickle_roundtrip() -> None:
+    env = pickle.loads(pickle.dumps(primer_env.parallel_env(num_drones=2)))
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"drone_0", "drone_1"}
+
+
+def test_rgb_render_shows_a_frame() -> None:
+    env = primer_env.parallel_env(render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step({a: np.zeros(22) for a in env.agents})
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.dtype == np.uint8
+    assert frame.std() > 5  # not a blank canvas
+    env.close()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"scenario": "nowhere"}, "scenario"),
+        ({"radius": -1.0}, "radius"),
+        ({"num_drones": 0}, "num_drones"),
+        ({"num_obstacles": -1}, "num_obstacles"),
+        ({"decision_dt": 0.015}, "decision_dt"),
+        ({"fov_x_deg": 190.0}, "fov_x_deg"),
+        ({"max_obstacles": 1, "num_obstacles": 3}, "max_obstacles"),
+        ({"latency_mode": "sometimes"}, "latency_mode"),
+        ({"delta_max": float("nan")}, "delta_max"),
+        ({"perception": "psychic"}, "perception"),
+        ({"colour": "red"}, "colour"),
+        ({"render_mode": "ascii"}, "render_mode"),
+        ({"scenario": "single_trefoil", "num_drones": 2}, "single_trefoil"),
+    ],
+)
+def test_bad_constructor_arguments(kwargs: dict, field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        primer_env.parallel_env(**kwargs)
+
+
+@pytest.mark.parametrize(
+    ("action", "message"),
+    [
+        (np.zeros(21), r"shape \(22,\)"),
+        (np.full(22, np.nan), "finite"),
+        (np.r_[np.zeros(21), np.inf], "finite"),
+        (np.full(22, 1.5), r"\[-1, 1\]"),
+    ],
+)
+def test_bad_actions(action: np.ndarray, message: str) -> None:
+    env = primer_env.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message) as err:
+        env.step({"drone_0": action})
+    assert "drone_0" in str(err.value)
+
+
+def test_unknown_agent_in_actions() -> None:
+    env = primer_env.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="drone_9"):
+        env.step({"drone_9": np.zeros(22)})
+
+
+def test_episode_ends_for_all_drones_at_once() -> None:
+    env = primer_env.parallel_env(num_drones=2, num_obstacles=0, max_time=1.0)
+    env.reset(seed=0)
+    steps = 0
+    while env.agents:
+        _, _, terms, truncs, _ = env.step({})
+        steps += 1
+    assert steps == 10 and all(truncs.values()) and not any(terms.values())
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step({})
