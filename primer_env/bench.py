@@ -8,15 +8,16 @@ median over ``--repeats`` timed runs for each drone count. A benchmark, not a te
 
 from __future__ import annotations
 
-import argparse
 import os
-import time
 
-import numpy as np
+# One core: BLAS threads must be pinned before numpy loads.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("MKL_NUM_THREADS", "1")
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 
 def steps_per_second(num_drones: int, num_obstacles: int, steps: int, seed: int = 0) -> float:

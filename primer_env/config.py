@@ -45,7 +45,8 @@ class EnvConfig:
             livelock of drones that keep proposing conflicting plans in lockstep.
     Sensing:
         perception: ``"tracking"`` or ``"oracle"``; detection_noise: detection sigma;
-        share_obstacles: share tracks between drones.
+        detection_rate: camera frames per second used for detections (a divisor of 1 / sim_dt);
+        share_obstacles: share tracks between drones; share_period: seconds between shares.
         loc_error_sigma: drift rate of the localization error (m / sqrt(s));
         loc_error_bound: per-axis bound of that error (0 disables it).
         fov_x_deg / fov_y_deg / fov_depth: the camera frustum.
@@ -81,7 +82,9 @@ class EnvConfig:
     backoff_steps: int = 2
     perception: str = "tracking"
     detection_noise: float = 0.02
+    detection_rate: float = 20.0
     share_obstacles: bool = True
+    share_period: float = 0.5
     loc_error_sigma: float = 0.02
     loc_error_bound: float = 0.05
     fov_x_deg: float = 76.0
@@ -123,6 +126,7 @@ class EnvConfig:
         )
         _non_negative(
             self,
+            "share_period",
             "compute_latency",
             "lookahead_min",
             "delta_max",
@@ -144,6 +148,12 @@ class EnvConfig:
             val = getattr(self, name)
             if val is not None and val < 1:
                 raise ValueError(f"{name} must be >= 1 or None, got {val}")
+        every = 1.0 / (self.detection_rate * self.sim_dt) if self.detection_rate > 0 else 0.0
+        if self.detection_rate <= 0 or abs(every - round(every)) > 1e-9:
+            raise ValueError(
+                f"detection_rate must be > 0 Hz with 1/(detection_rate * sim_dt) a whole number, "
+                f"got {self.detection_rate}"
+            )
         steps = self.decision_dt / self.sim_dt
         if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
             raise ValueError(

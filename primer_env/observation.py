@@ -54,8 +54,8 @@ def _fit_matrix() -> FloatArray:
 
 
 def fit_ctrl(samples: FloatArray) -> FloatArray:
-    """Control points ``(k, 10, 3)`` fitted to centre samples ``(k, 20, 3)`` at :data:`FIT_TIMES`."""
-    return np.einsum("cs,ksd->kcd", _fit_matrix(), samples)
+    """Control points ``(..., 10, 3)`` fitted to centre samples ``(..., 20, 3)`` at :data:`FIT_TIMES`."""
+    return np.einsum("cs,...sd->...cd", _fit_matrix(), samples)
 
 
 def decode_ctrl(slot: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -117,7 +117,7 @@ def encode_own(
 
 
 def encode_slots(
-    samples: FloatArray,
+    ctrl: FloatArray,
     valid: NDArray[np.bool_],
     sizes: FloatArray,
     p: FloatArray,
@@ -125,10 +125,10 @@ def encode_slots(
     max_slots: int,
     what: str,
 ) -> tuple[FloatArray, FloatArray]:
-    """Encode predicted centres into padded, nearest-first slots for ``n`` drones at once.
+    """Encode fitted trajectories into padded, nearest-first slots for ``n`` drones at once.
 
     Args:
-        samples: world-frame centres at :data:`FIT_TIMES` after each drone's A, ``(n, k, 20, 3)``.
+        ctrl: world-frame control points fitted with :func:`fit_ctrl`, ``(n, k, 10, 3)``.
         valid: which of the ``k`` entries each drone knows, ``(n, k)``.
         sizes: box sizes, ``(n, k, 3)``.
         p, yaw: each drone's position and yaw at A (the origin and rotation of its frame f).
@@ -136,7 +136,8 @@ def encode_slots(
         what: name of the entries, for the error message.
 
     Returns:
-        ``slots`` ``(n, max_slots, 33)`` and ``mask`` ``(n, max_slots)``.
+        ``slots`` ``(n, max_slots, 33)`` and ``mask`` ``(n, max_slots)``. Entries are sorted by
+        the distance from A of their (fitted) position at the planning time, nearest first.
     """
     n, k = valid.shape
     slots = np.zeros((n, max_slots, SLOT_DIM))
@@ -146,15 +147,16 @@ def encode_slots(
     counts = valid.sum(axis=1)
     if counts.max() > max_slots:
         raise ValueError(f"{counts.max()} {what} do not fit in {max_slots} observation slots")
-    local = np.einsum("nkti,nij->nktj", samples - p[:, None, None, :], yaw_rotations(yaw))
+    # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
+    # moving the control points into frame f equals fitting in frame f.
+    local = np.einsum("nkci,nij->nkcj", ctrl - p[:, None, None, :], yaw_rotations(yaw))
     dist = np.where(valid, np.linalg.norm(local[:, :, 0], axis=-1), np.inf)
     order = np.argsort(dist, axis=1, kind="stable")[:, :max_slots]
+    used = order.shape[1]
     keep = np.take_along_axis(valid, order, axis=1)
     local = np.take_along_axis(local, order[:, :, None, None], axis=1)
     sizes = np.take_along_axis(sizes, order[:, :, None], axis=1)
-    used = order.shape[1]
-    ctrl = np.einsum("cs,nksd->nkcd", _fit_matrix(), local).reshape(n, used, 30)
-    slots[:, :used, :30] = ctrl / POS_SCALE
+    slots[:, :used, :30] = local.reshape(n, used, 30) / POS_SCALE
     slots[:, :used, 30:] = sizes / BOX_SCALE
     slots[:, :used] *= keep[:, :, None]
     mask[:, :used] = keep

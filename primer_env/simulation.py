@@ -25,8 +25,8 @@ from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate
 from primer_env.core.deconfliction import Deconflictor, PlanStatus
 from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
-from primer_env.core.trajectory import FlatState, Plan, Trajectory, sample_plans
-from primer_env.observation import FIT_TIMES, encode_own, encode_slots
+from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory, sample_plans
+from primer_env.observation import FIT_TIMES, encode_own, encode_slots, fit_ctrl
 from primer_env.scenarios import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -105,6 +105,7 @@ class Swarm:
         self.last_status = np.full(self.n, int(PlanStatus.NONE))
         self._track_seq = 0
         self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
+        self._stack: PlanStack | None = None
         self.contexts = self._contexts()
 
     # -- decisions ---------------------------------------------------------------------------
@@ -118,10 +119,17 @@ class Swarm:
         raw = min(max(raw, cfg.lookahead_min), cfg.lookahead_max)
         return float(np.ceil(raw / cfg.sim_dt - 1e-9) * cfg.sim_dt)
 
+    def _committed_stack(self) -> PlanStack:
+        """Every drone's committed plan, stacked for sampling; rebuilt only after commits."""
+        plans = [d.committed for d in self.decon]
+        if self._stack is None or not self._stack.matches(plans):
+            self._stack = PlanStack(plans)
+        return self._stack
+
     def _contexts(self) -> list[DecisionContext]:
         due = [self.decision_due(i) for i in range(self.n)]
         t_a = [self.t + self.lookahead(i) if due[i] else self.t for i in range(self.n)]
-        raw = sample_plans([d.committed for d in self.decon], np.array(t_a)[:, None])[:, :, 0]
+        raw = self._committed_stack().sample(np.array(t_a)[:, None])[:, :, 0]
         return [
             DecisionContext(
                 self.t,
@@ -161,8 +169,7 @@ class Swarm:
         self._run_events(ts)
         dist_before = np.linalg.norm(self.true_pos - self.goals, axis=1)
 
-        plans = [d.committed for d in self.decon]
-        raw = sample_plans(plans, np.broadcast_to(ts, (self.n, k))).transpose(0, 2, 1, 3)
+        raw = self._committed_stack().sample(np.broadcast_to(ts, (self.n, k))).transpose(0, 2, 1, 3)
         p, v, a, j = raw[0, ..., :3], raw[1, ..., :3], raw[2, ..., :3], raw[3, ..., :3]
         yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
         err = self._drift_errors(k)  # (k, n, 3)
@@ -209,7 +216,7 @@ class Swarm:
         self.steps += 1
         self.true_pos = true_pos[-1]
         self.rot = rot.reshape(k, n, 3, 3)[-1]
-        self._share_tracks(in_view.any(axis=(0, 2)))
+        self._share_tracks()
         self.contexts = self._contexts()
         return StepResult(
             progress=dist_before - np.linalg.norm(self.true_pos - self.goals, axis=1),
@@ -262,6 +269,10 @@ class Swarm:
         if bound == 0.0:
             return out
         steps = self.rng.normal(0.0, self.cfg.loc_error_sigma * np.sqrt(self.cfg.sim_dt), (k, self.n, 3))
+        walk = self.loc_error + np.cumsum(steps, axis=0)
+        if np.all(np.abs(walk) <= bound):  # the common case: no reflection needed
+            self.loc_error = walk[-1]
+            return walk
         e = self.loc_error
         for i in range(k):
             e = e + steps[i]
@@ -274,13 +285,24 @@ class Swarm:
     def _detect(self, ts: FloatArray, seen: NDArray[np.bool_], obs_pos: FloatArray, err: FloatArray) -> None:
         if self.perception.oracle or not seen.any():
             return
+        # Camera frames come at detection_rate; metrics still use every simulation step.
+        every = round(1.0 / (self.cfg.detection_rate * self.cfg.sim_dt))
+        frame = (self.steps * self.cfg.substeps + np.arange(1, len(ts) + 1)) % every == 0
+        seen = seen & frame[:, None, None]
+        if not seen.any():
+            return
         noise = self.rng.normal(0.0, self.cfg.detection_noise, (*seen.shape, 3))
         measured = obs_pos[:, None] + err[:, :, None] + noise
         self.perception.detect(ts, seen, measured)
 
-    def _share_tracks(self, saw: NDArray[np.bool_]) -> None:
-        if not self.cfg.share_obstacles or self.perception.oracle or self.n == 1:
+    def _share_tracks(self) -> None:
+        """Every ``share_period``, drones that detected something since broadcast their tracks."""
+        if not self.cfg.share_obstacles or self.perception.oracle or self.n == 1 or not self.obstacles.num:
             return
+        every = max(1, round(self.cfg.share_period / self.cfg.decision_dt))
+        if self.steps % every:
+            return
+        saw = self.perception.t_last.max(axis=1) > self.t - self.cfg.share_period - 1e-9
         for i in np.nonzero(saw)[0]:
             self._track_seq += 1
             self.bus.broadcast(
@@ -307,12 +329,7 @@ class Swarm:
         p = np.array([c.state.p for c in ctx])
         yaw = np.array([c.state.yaw for c in ctx])
 
-        obst = np.zeros((n, m, len(FIT_TIMES), 3))
-        obst_valid = np.zeros((n, m), dtype=bool)
-        for i in range(n):
-            ids, pred = self.perception.predict(i, self.t, t_a[i] + FIT_TIMES, self.loc_error[i])
-            obst[i, ids] = pred
-            obst_valid[i, ids] = True
+        obst_valid, obst = self.perception.predict_all(self.t, t_a[:, None] + FIT_TIMES, self.loc_error)
         obst_sizes = np.broadcast_to(self.obstacles.size, (n, m, 3))
 
         agents = np.zeros((n, n, len(FIT_TIMES), 3))
@@ -335,11 +352,12 @@ class Swarm:
             agents_valid[ii, jj] = True
         agent_sizes = np.full((n, n, 3), self.cfg.drone_size)
 
+        ctrl = fit_ctrl(np.concatenate([obst, agents], axis=1))
         obstacles, obstacles_mask = encode_slots(
-            obst, obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles"
+            ctrl[:, :m], obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles"
         )
         agent_slots, agents_mask = encode_slots(
-            agents, agents_valid, agent_sizes, p, yaw, max_agents, "agents"
+            ctrl[:, m:], agents_valid, agent_sizes, p, yaw, max_agents, "agents"
         )
         own = encode_own(
             p,

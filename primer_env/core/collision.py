@@ -45,15 +45,17 @@ class SweptBoxes:
         return len(self.t_lo)
 
     @functools.cached_property
-    def bounds(self) -> tuple[FloatArray, FloatArray]:
-        """One box around all the boxes (for a cheap first test)."""
-        return self.lo.min(axis=0), self.hi.max(axis=0)
+    def bounds(self) -> tuple[float, ...]:
+        """One box around all the boxes, ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)``."""
+        if len(self) == 0:
+            return (np.inf,) * 3 + (-np.inf,) * 3
+        return (*self.lo.min(axis=0).tolist(), *self.hi.max(axis=0).tolist())
 
-    def may_meet(self, other: SweptBoxes, margin: FloatArray) -> bool:
-        """False when the two lists' overall boxes are apart by more than ``margin``."""
-        lo_a, hi_a = self.bounds
-        lo_b, hi_b = other.bounds
-        return bool(np.all(lo_a - margin <= hi_b) and np.all(lo_b <= hi_a + margin))
+    def may_meet(self, other: SweptBoxes, margin: tuple[float, float, float]) -> bool:
+        """False when the two lists' overall boxes are apart by more than ``margin`` (cheap)."""
+        a, b = self.bounds, other.bounds
+        # Plain floats: this pre-test runs for every stored plan at every check.
+        return all(a[i] - margin[i] <= b[i + 3] and b[i] <= a[i + 3] + margin[i] for i in range(3))
 
     def clip(self, t_from: float, t_to: float = np.inf) -> SweptBoxes:
         """Boxes whose interval meets ``[t_from, t_to]``, their intervals cut to it."""

@@ -71,6 +71,7 @@ class Deconflictor:
     def __init__(self, index: int, margin: ArrayLike, delta_max: float, enabled: bool = True) -> None:
         self.index = index
         self.margin = np.broadcast_to(np.asarray(margin, float), (3,)).copy()
+        self._margin_tuple = tuple(self.margin.tolist())
         self.delta_max = float(delta_max)
         self.enabled = enabled
         self.committed: Plan | None = None
@@ -162,7 +163,7 @@ class Deconflictor:
             b
             for msg in messages
             for plan in (msg.committed, msg.candidate)
-            if plan is not None and (b := plan_boxes(plan)).may_meet(boxes, self.margin)
+            if plan is not None and (b := plan_boxes(plan)).may_meet(boxes, self._margin_tuple)
         ]
         if not others:
             return False

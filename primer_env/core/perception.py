@@ -94,7 +94,7 @@ class TrackFit:
 
 
 class Perception:
-    """Tracks of every obstacle, for every drone.
+    """Tracks of every obstacle, for every drone (all fits computed in one batch).
 
     Args:
         num_drones: number of drones.
@@ -110,8 +110,10 @@ class Perception:
         self.hist_p = np.zeros((nd, no, w, 3))
         self.head = np.zeros((nd, no), dtype=np.int64)
         self.t_last = np.full((nd, no), -np.inf)
-        self._fits: dict[tuple[int, int], TrackFit] = {}
-        self.shared: list[dict[int, TrackFit]] = [{} for _ in range(nd)]
+        self.coeffs = np.zeros((nd, no, 3, 3))  # own fits, ascending powers (unused rows zero)
+        self._dirty = np.zeros((nd, no), dtype=bool)
+        self.shared_coeffs = np.zeros((nd, no, 3, 3))
+        self.shared_t_last = np.full((nd, no), -np.inf)
 
     @property
     def oracle(self) -> bool:
@@ -122,73 +124,103 @@ class Perception:
         if self.oracle:
             return
         seen = np.asarray(seen, bool)
+        times = np.atleast_1d(np.asarray(t, float))
+        k, d, o = np.nonzero(seen)
+        if len(k) == 0:
+            return
+        # The r-th detection of a track in this batch goes r places after the track's head.
+        rank = (np.cumsum(seen, axis=0) - 1)[k, d, o]
         w = self.cfg.max_samples
-        for k, tk in enumerate(np.atleast_1d(t)):
-            d, o = np.nonzero(seen[k])
-            if len(d) == 0:
-                continue
-            h = self.head[d, o]
-            self.hist_t[d, o, h] = tk
-            self.hist_p[d, o, h] = measured[k, d, o]
-            self.head[d, o] = (h + 1) % w
-            self.t_last[d, o] = tk
-            for key in zip(d.tolist(), o.tolist(), strict=True):
-                self._fits.pop(key, None)
+        slot = (self.head[d, o] + rank) % w
+        self.hist_t[d, o, slot] = times[k]
+        self.hist_p[d, o, slot] = np.asarray(measured)[k, d, o]
+        count = seen.sum(axis=0)
+        self.head = (self.head + count) % w
+        hit = count > 0
+        self.t_last[hit] = times[np.argmax(np.cumsum(seen, axis=0) == count, axis=0)][hit]
+        self._dirty |= hit
+
+    def _refit(self) -> None:
+        """Least-squares fits of every track with new detections, by batched normal equations."""
+        d, o = np.nonzero(self._dirty)
+        if len(d) == 0:
+            return
+        t_last = self.t_last[d, o]
+        dt = self.hist_t[d, o] - t_last[:, None]  # (k, W); -inf where empty
+        use = dt >= -self.cfg.window
+        # The degree is capped by the number of distinct detection times (repeats add no rank).
+        ordered = np.sort(np.where(use, dt, np.inf), axis=1)
+        with np.errstate(invalid="ignore"):  # inf - inf past the used samples; masked below
+            steps = np.diff(ordered, axis=1) > 1e-12
+        distinct = 1 + np.sum(steps & np.isfinite(ordered[:, 1:]), axis=1)
+        degree = np.minimum(self.cfg.poly_degree, distinct - 1)  # (k,)
+        powers = np.arange(3)
+        active = powers[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
+        vander = np.where(
+            use[:, :, None] & active[:, None, :], np.where(use, dt, 0.0)[:, :, None] ** powers, 0.0
+        )  # (k, W, 3)
+        normal = np.einsum("kwi,kwj->kij", vander, vander)
+        normal += np.eye(3) * ~active[:, :, None]  # unused coefficients: pinned to zero
+        rhs = np.einsum("kwi,kwd->kid", vander, np.where(use[:, :, None], self.hist_p[d, o], 0.0))
+        self.coeffs[d, o] = np.linalg.solve(normal, rhs)
+        self._dirty[d, o] = False
 
     def own_fit(self, drone: int, obstacle: int) -> TrackFit | None:
         """The drone's own fit of an obstacle, or ``None`` if it never detected it."""
         if not np.isfinite(self.t_last[drone, obstacle]):
             return None
-        key = (drone, obstacle)
-        fit = self._fits.get(key)
-        if fit is None:
-            t_last = self.t_last[drone, obstacle]
-            ts = self.hist_t[drone, obstacle]
-            use = ts >= t_last - self.cfg.window
-            dt = ts[use] - t_last
-            deg = min(self.cfg.poly_degree, int(use.sum()) - 1)
-            vander = dt[:, None] ** np.arange(deg + 1)
-            coeffs = np.linalg.lstsq(vander, self.hist_p[drone, obstacle][use], rcond=None)[0]
-            fit = TrackFit(coeffs, float(t_last), self.cfg.extrapolate)
-            self._fits[key] = fit
-        return fit
+        self._refit()
+        return TrackFit(
+            self.coeffs[drone, obstacle].copy(), float(self.t_last[drone, obstacle]), self.cfg.extrapolate
+        )
 
     def share_payload(self, drone: int) -> dict[int, TrackFit]:
         """The drone's own fits, to broadcast to its teammates."""
-        out = {}
-        for o in np.nonzero(np.isfinite(self.t_last[drone]))[0]:
-            out[int(o)] = self.own_fit(drone, int(o))
-        return out
+        return {int(o): self.own_fit(drone, int(o)) for o in np.nonzero(np.isfinite(self.t_last[drone]))[0]}
 
     def receive_share(self, drone: int, payload: dict[int, TrackFit]) -> None:
-        store = self.shared[drone]
+        """Keep each shared fit that rests on a newer detection than the one held."""
         for o, fit in payload.items():
-            if o not in store or fit.t_last > store[o].t_last:
-                store[o] = fit
+            if fit.t_last > self.shared_t_last[drone, o]:
+                self.shared_coeffs[drone, o] = 0.0
+                self.shared_coeffs[drone, o, : len(fit.coeffs)] = fit.coeffs
+                self.shared_t_last[drone, o] = fit.t_last
+
+    def predict_all(
+        self, t_now: float, times: ArrayLike, frame_offset: ArrayLike
+    ) -> tuple[NDArray[np.bool_], FloatArray]:
+        """Every drone's knowledge at once: ``times`` ``(nd, m)`` and offsets ``(nd, 3)``.
+
+        Returns ``known (nd, no)`` and predicted centres ``(nd, no, m, 3)`` (zero where unknown).
+        ``frame_offset`` is each drone's localization error (estimate minus truth), which puts
+        oracle predictions into its estimated frame.
+        """
+        times = np.asarray(times, float)
+        nd, m = times.shape
+        no = self.obstacles.num
+        if self.oracle:
+            pos = self.obstacles.position(times.ravel()).reshape(nd, m, no, 3).transpose(0, 2, 1, 3)
+            return np.ones((nd, no), dtype=bool), pos + np.asarray(frame_offset)[:, None, None, :]
+        self._refit()
+        use_shared = self.shared_t_last > self.t_last
+        t_last = np.where(use_shared, self.shared_t_last, self.t_last)
+        coeffs = np.where(use_shared[..., None, None], self.shared_coeffs, self.coeffs)
+        known = np.isfinite(t_last) & (t_now - t_last <= self.cfg.forget_after)
+        safe_last = np.where(known, t_last, 0.0)
+        s = np.minimum(times[:, None, :], safe_last[..., None] + self.cfg.extrapolate)
+        dt = s - safe_last[..., None]  # (nd, no, m)
+        pos = np.einsum("dotk,dokc->dotc", dt[..., None] ** np.arange(3), coeffs)
+        return known, np.where(known[..., None, None], pos, 0.0)
 
     def predict(
         self, drone: int, t_now: float, times: ArrayLike, frame_offset: ArrayLike
     ) -> tuple[NDArray[np.int64], FloatArray]:
-        """Obstacles the drone knows at ``t_now`` and their predicted centres at ``times``.
-
-        ``frame_offset`` is the drone's localization error (estimate minus truth), used to express
-        oracle predictions in its estimated frame. Returns ``(ids (k,), positions (k, m, 3))``.
-        """
+        """One drone's known obstacles and their predicted centres: ``(ids (k,), (k, m, 3))``."""
         times = np.atleast_1d(np.asarray(times, float))
-        if self.oracle:
-            ids = np.arange(self.obstacles.num)
-            pos = self.obstacles.position(times).transpose(1, 0, 2) + np.asarray(frame_offset)
-            return ids, pos
-        ids, pos = [], []
-        for o in range(self.obstacles.num):
-            fit = self.own_fit(drone, o)
-            other = self.shared[drone].get(o)
-            if other is not None and (fit is None or other.t_last > fit.t_last):
-                fit = other
-            if fit is None or t_now - fit.t_last > self.cfg.forget_after:
-                continue
-            ids.append(o)
-            pos.append(fit.position(times))
-        if not ids:
-            return np.zeros(0, dtype=np.int64), np.zeros((0, len(times), 3))
-        return np.asarray(ids, dtype=np.int64), np.stack(pos)
+        nd = len(self.t_last)
+        all_times = np.broadcast_to(times, (nd, len(times)))
+        offsets = np.zeros((nd, 3))
+        offsets[drone] = frame_offset
+        known, pos = self.predict_all(t_now, all_times, offsets)
+        ids = np.nonzero(known[drone])[0]
+        return ids, pos[drone, ids]

@@ -313,7 +313,7 @@ class Plan:
 
     def raw_samples(self, t: FloatArray) -> FloatArray:
         """Like :meth:`Trajectory.raw_samples`, piece by piece."""
-        if len(self.pieces) == 1:
+        if len(self.pieces) == 1 or len(t) == 0:
             return self.pieces[0].raw_samples(t)
         idx = np.searchsorted(np.asarray(self.switch_times), t, side="right") - 1
         idx = np.maximum(idx, 0)
@@ -330,31 +330,44 @@ class Plan:
         return FlatState(s.p[0], s.v[0], s.a[0], float(s.yaw[0]), float(s.yaw_rate[0]))
 
 
-def sample_plans(plans: list[Plan], t: ArrayLike) -> FloatArray:
-    """Raw samples of several plans in one batch: ``t`` ``(n, k)`` -> ``(4, n, k, 4)``.
+class PlanStack:
+    """Several plans prepared for batched sampling (build once, sample many times).
 
-    The same values as ``plans[i].raw_samples(t[i])``, computed with one product for all plans
-    (the environment samples every drone's plan at every step).
+    ``PlanStack(plans).sample(t)`` with ``t`` of shape ``(n, k)`` equals
+    ``plans[i].raw_samples(t[i])`` for every row, computed with one product for all plans (the
+    environment samples every drone's plan at every step).
     """
-    t = np.asarray(t, dtype=float)
-    n, k = t.shape
-    pieces: list[Trajectory] = []
-    which = np.empty((n, k), dtype=np.int64)
-    for i, plan in enumerate(plans):
-        if len(plan.pieces) == 1:
-            which[i] = len(pieces)
-        else:
-            idx = np.searchsorted(np.asarray(plan.switch_times), t[i], side="right") - 1
-            which[i] = len(pieces) + np.maximum(idx, 0)
-        pieces.extend(plan.pieces)
-    t0 = np.array([p.t0 for p in pieces])[which]
-    dur = np.array([p.duration for p in pieces])[which]
-    tau = t - t0
-    s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
-    seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
-    u = s - seg
-    deriv = np.stack([p._deriv for p in pieces])  # (P, 4, NUM_SEG, 4, 4)
-    coeffs = deriv[which, :, seg]  # (n, k, 4, 4, 4): nu, power, column
-    out = np.einsum("nkp,nkdpc->dnkc", u[..., None] ** np.arange(4), coeffs)
-    out[1:] *= (tau < dur)[None, :, :, None]
-    return out
+
+    def __init__(self, plans: list[Plan]) -> None:
+        self.plans = tuple(plans)
+        pieces = [piece for plan in plans for piece in plan.pieces]
+        self.first = np.cumsum([0] + [len(plan.pieces) for plan in plans[:-1]])
+        self.multi = [i for i, plan in enumerate(plans) if len(plan.pieces) > 1]
+        self.t0 = np.array([p.t0 for p in pieces])
+        self.duration = np.array([p.duration for p in pieces])
+        self.deriv = np.stack([p._deriv for p in pieces])  # (P, 4, NUM_SEG, 4, 4)
+
+    def matches(self, plans: list[Plan]) -> bool:
+        return len(plans) == len(self.plans) and all(a is b for a, b in zip(plans, self.plans, strict=True))
+
+    def sample(self, t: ArrayLike) -> FloatArray:
+        """Raw samples ``(4, n, k, 4)`` (see :meth:`Trajectory.raw_samples`) at times ``(n, k)``."""
+        t = np.asarray(t, dtype=float)
+        which = np.broadcast_to(self.first[:, None], t.shape).copy()
+        for i in self.multi:
+            idx = np.searchsorted(np.asarray(self.plans[i].switch_times), t[i], side="right") - 1
+            which[i] += np.maximum(idx, 0)
+        t0, dur = self.t0[which], self.duration[which]
+        tau = t - t0
+        s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
+        seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
+        u = s - seg
+        coeffs = self.deriv[which, :, seg]  # (n, k, 4, 4, 4): nu, power, column
+        out = np.einsum("nkp,nkdpc->dnkc", u[..., None] ** np.arange(4), coeffs)
+        out[1:] *= (tau < dur)[None, :, :, None]
+        return out
+
+
+def sample_plans(plans: list[Plan], t: ArrayLike) -> FloatArray:
+    """Raw samples of several plans in one batch: ``t`` ``(n, k)`` -> ``(4, n, k, 4)``."""
+    return PlanStack(plans).sample(t)

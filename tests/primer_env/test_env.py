@@ -111,9 +111,7 @@ def test_partial_action_dict_and_ignored_actions() -> None:
 
 
 def test_late_plan_is_discarded() -> None:
-    env = primer_env.parallel_env(
-        num_drones=1, num_obstacles=0, latency_mode="measured", backoff_steps=0
-    )
+    env = primer_env.parallel_env(num_drones=1, num_obstacles=0, latency_mode="measured", backoff_steps=0)
     _, infos = env.reset(seed=0)
     statuses = []
     for _ in range(6):

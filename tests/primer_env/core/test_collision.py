@@ -45,9 +45,7 @@ def test_plan_conflict_never_misses_sampled_overlap(seed: int, spread: float, sh
     first = _random_trajectory(rng, shift, spread)
     t_switch = shift + 0.5 * first.duration
     b = Plan.single(first).then(
-        Trajectory.from_action(
-            rng.uniform(-spread, spread, 22), first.state_at(t_switch), t_switch
-        ),
+        Trajectory.from_action(rng.uniform(-spread, spread, 22), first.state_at(t_switch), t_switch),
         t_switch,
         keep_after=0.0,
     )
@@ -61,9 +59,7 @@ def test_conflict_is_not_vacuous() -> None:
     here = Plan.single(Trajectory.hover([0, 0, 1], 0.0))
     far = Plan.single(Trajectory.hover([5, 0, 1], 0.0))
     assert not conflict(plan_boxes(here), plan_boxes(far), MARGIN)
-    assert conflict(
-        plan_boxes(here), plan_boxes(Plan.single(Trajectory.hover([0.2, 0, 1], 0.0))), MARGIN
-    )
+    assert conflict(plan_boxes(here), plan_boxes(Plan.single(Trajectory.hover([0.2, 0, 1], 0.0))), MARGIN)
     # Same place but disjoint time windows: no conflict.
     boxes = trajectory_boxes(Trajectory.hover([0, 0, 1], 0.0)).clip(0.0, 1.0)
     later = trajectory_boxes(Trajectory.hover([0, 0, 1], 2.0)).clip(2.0, 3.0)
