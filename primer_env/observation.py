@@ -147,17 +147,16 @@ def encode_slots(
     counts = valid.sum(axis=1)
     if counts.max() > max_slots:
         raise ValueError(f"{counts.max()} {what} do not fit in {max_slots} observation slots")
-    # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
-    # moving the control points into frame f equals fitting in frame f.
-    local = np.einsum("nkci,nij->nkcj", ctrl - p[:, None, None, :], yaw_rotations(yaw))
-    dist = np.where(valid, np.linalg.norm(local[:, :, 0], axis=-1), np.inf)
+    rows = np.arange(n)[:, None]
+    start = ctrl[:, :, 0] - p[:, None, :]  # the fitted position at the planning time
+    dist = np.where(valid, np.sqrt(np.sum(start * start, axis=-1)), np.inf)
     order = np.argsort(dist, axis=1, kind="stable")[:, :max_slots]
     used = order.shape[1]
-    keep = np.take_along_axis(valid, order, axis=1)
-    local = np.take_along_axis(local, order[:, :, None, None], axis=1)
-    sizes = np.take_along_axis(sizes, order[:, :, None], axis=1)
-    slots[:, :used, :30] = local.reshape(n, used, 30) / POS_SCALE
-    slots[:, :used, 30:] = sizes / BOX_SCALE
-    slots[:, :used] *= keep[:, :, None]
+    keep = valid[rows, order]
+    # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
+    # moving the control points into frame f equals fitting in frame f.
+    local = (ctrl[rows, order] - p[:, None, None, :]) @ yaw_rotations(yaw)[:, None]
+    slots[:, :used, :30] = local.reshape(n, used, 30) * (keep[:, :, None] / POS_SCALE)
+    slots[:, :used, 30:] = sizes[rows, order] * (keep[:, :, None] / BOX_SCALE)
     mask[:, :used] = keep
     return np.clip(slots, -1.0, 1.0), mask

@@ -97,6 +97,7 @@ class Swarm:
         self.limits = DynamicLimits(cfg.v_max, cfg.a_max, cfg.j_max, cfg.yaw_rate_max)
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
         self.loc_error = np.zeros((self.n, 3))
+        self._free_walk = np.zeros((self.n, 3))
         self.true_pos = scenario.starts.copy()
         self.rot = attitude_from_flat(np.zeros((self.n, 3)), scenario.start_yaw)
         self.arrived = np.zeros(self.n, dtype=bool)
@@ -112,12 +113,12 @@ class Swarm:
     def decision_due(self, i: int) -> bool:
         return not self.decon[i].busy and not self.arrived[i] and self.steps >= self.wait_until[i]
 
-    def lookahead(self, i: int) -> float:
-        """How far ahead of the decision the replanning point A lies (whole simulation steps)."""
+    def _lookaheads(self) -> FloatArray:
+        """How far ahead of a decision each drone's replanning point A lies (whole sim steps)."""
         cfg = self.cfg
-        raw = cfg.lookahead_factor * (self.last_latency[i] + cfg.delta_max)
-        raw = min(max(raw, cfg.lookahead_min), cfg.lookahead_max)
-        return float(np.ceil(raw / cfg.sim_dt - 1e-9) * cfg.sim_dt)
+        raw = cfg.lookahead_factor * (self.last_latency + cfg.delta_max)
+        raw = np.minimum(np.maximum(raw, cfg.lookahead_min), cfg.lookahead_max)
+        return np.ceil(raw / cfg.sim_dt - 1e-9) * cfg.sim_dt
 
     def _committed_stack(self) -> PlanStack:
         """Every drone's committed plan, stacked for sampling; rebuilt only after commits."""
@@ -126,25 +127,25 @@ class Swarm:
             self._stack = PlanStack(plans)
         return self._stack
 
-    def _contexts(self) -> list[DecisionContext]:
-        due = [self.decision_due(i) for i in range(self.n)]
-        t_a = [self.t + self.lookahead(i) if due[i] else self.t for i in range(self.n)]
-        raw = self._committed_stack().sample(np.array(t_a)[:, None])[:, :, 0]
-        return [
-            DecisionContext(
-                self.t,
-                t_a[i],
-                FlatState(
-                    raw[0, i, :3],
-                    raw[1, i, :3],
-                    raw[2, i, :3],
-                    float(raw[0, i, 3]),
-                    float(raw[1, i, 3]),
-                ),
-                due[i],
-            )
-            for i in range(self.n)
-        ]
+    def _contexts(self, samples: FloatArray | None = None) -> list[DecisionContext]:
+        """Decision contexts at the current time.
+
+        ``samples`` ``(4, n, 2, 4)``: each committed plan sampled now and at now + lookahead
+        (computed here when not given).
+        """
+        lookahead = self._lookaheads()
+        if samples is None:
+            times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
+            samples = self._committed_stack().sample(times)
+        out = []
+        for i in range(self.n):
+            due = self.decision_due(i)
+            col = 1 if due else 0
+            raw = samples[:, i, col]
+            state = FlatState(raw[0, :3], raw[1, :3], raw[2, :3], float(raw[0, 3]), float(raw[1, 3]))
+            t_a = self.t + float(lookahead[i]) if due else self.t
+            out.append(DecisionContext(self.t, t_a, state, due))
+        return out
 
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
@@ -169,7 +170,12 @@ class Swarm:
         self._run_events(ts)
         dist_before = np.linalg.norm(self.true_pos - self.goals, axis=1)
 
-        raw = self._committed_stack().sample(np.broadcast_to(ts, (self.n, k))).transpose(0, 2, 1, 3)
+        # The next replanning points A are sampled in the same batch (the last column).
+        times = np.empty((self.n, k + 1))
+        times[:, :k] = ts
+        times[:, k] = ts[-1] + self._lookaheads()
+        raw_all = self._committed_stack().sample(times)
+        raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)
         p, v, a, j = raw[0, ..., :3], raw[1, ..., :3], raw[2, ..., :3], raw[3, ..., :3]
         yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
         err = self._drift_errors(k)  # (k, n, 3)
@@ -199,10 +205,10 @@ class Swarm:
         self.metrics.record(
             ts,
             true_pos,
-            v,
             a,
             j,
-            yaw_rate,
+            transl,
+            yawv,
             yaw_acc,
             in_range.any(-1),
             in_view.any(-1),
@@ -217,7 +223,7 @@ class Swarm:
         self.true_pos = true_pos[-1]
         self.rot = rot.reshape(k, n, 3, 3)[-1]
         self._share_tracks()
-        self.contexts = self._contexts()
+        self.contexts = self._contexts(raw_all[:, :, k - 1 :])
         return StepResult(
             progress=dist_before - np.linalg.norm(self.true_pos - self.goals, axis=1),
             arrived_now=arrived_now,
@@ -263,24 +269,21 @@ class Swarm:
                 self.perception.receive_share(receiver, msg.payload)
 
     def _drift_errors(self, k: int) -> FloatArray:
-        """Bounded random-walk localization errors (estimate minus truth) at the k substeps."""
+        """Localization errors (estimate minus truth) at the k substeps: a reflected random walk.
+
+        The free walk is folded into ``[-bound, bound]`` by a triangle wave, which is exactly a
+        walk reflected at both bounds.
+        """
         bound = self.cfg.loc_error_bound
-        out = np.zeros((k, self.n, 3))
         if bound == 0.0:
-            return out
+            return np.zeros((k, self.n, 3))
         steps = self.rng.normal(0.0, self.cfg.loc_error_sigma * np.sqrt(self.cfg.sim_dt), (k, self.n, 3))
-        walk = self.loc_error + np.cumsum(steps, axis=0)
-        if np.all(np.abs(walk) <= bound):  # the common case: no reflection needed
-            self.loc_error = walk[-1]
-            return walk
-        e = self.loc_error
-        for i in range(k):
-            e = e + steps[i]
-            e = np.where(e > bound, 2 * bound - e, e)  # reflect at the bounds
-            e = np.where(e < -bound, -2 * bound - e, e)
-            out[i] = e = np.clip(e, -bound, bound)  # reflection of a step > 2 bound
-        self.loc_error = e
-        return out
+        free = self._free_walk + np.cumsum(steps, axis=0)
+        self._free_walk = free[-1]
+        y = np.mod(free + bound, 4.0 * bound)
+        err = np.where(y < 2.0 * bound, y - bound, 3.0 * bound - y)
+        self.loc_error = err[-1]
+        return err
 
     def _detect(self, ts: FloatArray, seen: NDArray[np.bool_], obs_pos: FloatArray, err: FloatArray) -> None:
         if self.perception.oracle or not seen.any():

@@ -32,23 +32,16 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
     # Rodrigues form of the minimal rotation e_z -> zb, written without a division by sin.
     k = 1.0 / np.maximum(1.0 + c, 1e-9)
-    r_abc = np.empty((len(zb), 3, 3))
-    r_abc[:, 0, 0] = 1.0 - a * a * k
-    r_abc[:, 0, 1] = -a * b * k
-    r_abc[:, 0, 2] = a
-    r_abc[:, 1, 0] = -a * b * k
-    r_abc[:, 1, 1] = 1.0 - b * b * k
-    r_abc[:, 1, 2] = b
-    r_abc[:, 2, 0] = -a
-    r_abc[:, 2, 1] = -b
-    r_abc[:, 2, 2] = c
+    ab = -a * b * k
+    r_abc = np.stack(
+        [1.0 - a * a * k, ab, a, ab, 1.0 - b * b * k, b, -a, -b, c], axis=-1
+    ).reshape(-1, 3, 3)
     flip = c < -1.0 + 1e-9
-    r_abc[flip] = np.diag([1.0, -1.0, -1.0])
+    if flip.any():
+        r_abc[flip] = np.diag([1.0, -1.0, -1.0])
     cy, sy = np.cos(yaw), np.sin(yaw)
-    r_yaw = np.zeros((len(yaw), 3, 3))
-    r_yaw[:, 0, 0], r_yaw[:, 0, 1] = cy, -sy
-    r_yaw[:, 1, 0], r_yaw[:, 1, 1] = sy, cy
-    r_yaw[:, 2, 2] = 1.0
+    zero, one = np.zeros_like(cy), np.ones_like(cy)
+    r_yaw = np.stack([cy, -sy, zero, sy, cy, zero, zero, zero, one], axis=-1).reshape(-1, 3, 3)
     return r_abc @ r_yaw
 
 

@@ -135,10 +135,10 @@ class EpisodeMetrics:
         self,
         t: ArrayLike,
         p: ArrayLike,
-        v: ArrayLike,
         a: ArrayLike,
         j: ArrayLike,
-        yaw_rate: ArrayLike,
+        transl_violation: ArrayLike,
+        yaw_violation: ArrayLike,
         yaw_acc: ArrayLike,
         in_range: ArrayLike,
         in_view: ArrayLike,
@@ -146,27 +146,35 @@ class EpisodeMetrics:
         collisions_dd: int,
         collisions_do: int,
     ) -> None:
-        """Add ``k`` samples: per-drone arrays with leading shape ``(k, n)``."""
+        """Add ``k`` samples: per-drone arrays with leading shape ``(k, n)``.
+
+        The violation flags come from :meth:`DynamicLimits.violations` (the caller needs them too).
+        """
         t = np.atleast_1d(t)
-        self.samples += len(t)
+        k = len(t)
+        self.samples += k
         self.t_end = float(t[-1])
         self.final_pos = np.asarray(p)[-1]
-        transl, yaw = self.limits.violations(v, a, j, yaw_rate)
-        self.transl_viol += transl.sum(axis=0)
-        self.yaw_viol += yaw.sum(axis=0)
+        self.transl_viol += np.sum(transl_violation, axis=0)
+        self.yaw_viol += np.sum(yaw_violation, axis=0)
         in_range = np.asarray(in_range, bool)
         in_view = np.asarray(in_view, bool) & in_range
         self.range_count += in_range.sum(axis=0)
         self.view_count += in_view.sum(axis=0)
-        for row in in_view:
-            self.run = np.where(row, self.run + 1, 0)
-            self.max_run = np.maximum(self.max_run, self.run)
+        # Runs of in-view samples, continued from the previous chunk: the run at row r is r - f
+        # since the last gap f in this chunk, or carry + r + 1 when there was none yet.
+        rows = np.arange(k)[:, None]
+        last_gap = np.maximum.accumulate(np.where(in_view, -1, rows), axis=0)
+        runs = np.where(last_gap < 0, self.run + rows + 1, rows - last_gap) * in_view
+        self.max_run = np.maximum(self.max_run, runs.max(axis=0))
+        self.run = runs[-1].astype(float)
         dt = self.dt
-        self.jerk_sq += dt * np.sum(np.asarray(j) ** 2, axis=(0, 2))
-        self.yaw_acc_sq += dt * np.sum(np.asarray(yaw_acc) ** 2, axis=0)
+        a, j = np.asarray(a), np.asarray(j)
+        self.jerk_sq += dt * np.sum(j * j, axis=(0, 2))
+        self.yaw_acc_sq += dt * np.sum(np.square(yaw_acc), axis=0)
         self.fov_int += dt * np.sum(fov_integrand, axis=0)
-        self.acc_abs += dt * np.linalg.norm(a, axis=-1).sum(axis=0)
-        self.jerk_abs += dt * np.linalg.norm(j, axis=-1).sum(axis=0)
+        self.acc_abs += dt * np.sqrt(np.sum(a * a, axis=-1)).sum(axis=0)
+        self.jerk_abs += dt * np.sqrt(np.sum(j * j, axis=-1)).sum(axis=0)
         self.collisions_dd += int(collisions_dd)
         self.collisions_do += int(collisions_do)
 

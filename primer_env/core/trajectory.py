@@ -182,6 +182,8 @@ class Trajectory:
         deriv = np.einsum("dski,ic->dskc", _sample_matrix(), ctrl)
         deriv /= (h ** np.arange(4))[:, None, None, None]
         object.__setattr__(self, "_deriv", deriv)
+        # The same numbers laid out for batched matmuls: (seg, power, nu * 4 + column).
+        object.__setattr__(self, "_table", deriv.transpose(1, 2, 0, 3).reshape(NUM_SEG, 4, 16))
 
     @functools.cached_property
     def pos(self) -> BSpline:
@@ -236,8 +238,8 @@ class Trajectory:
         s = np.minimum(np.maximum(tau, 0.0), self.duration) * (NUM_SEG / self.duration)
         seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
         u = s - seg
-        powers = u[:, None] ** np.arange(4)
-        out = np.einsum("nk,dnkc->dnc", powers, self._deriv[:, seg])
+        powers = np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)[:, None, :]
+        out = (powers @ self._table[seg])[:, 0, :].reshape(len(t), 4, 4).transpose(1, 0, 2)
         out[1:] *= (tau < self.duration)[None, :, None]  # hover after the end
         return out
 
@@ -345,7 +347,8 @@ class PlanStack:
         self.multi = [i for i, plan in enumerate(plans) if len(plan.pieces) > 1]
         self.t0 = np.array([p.t0 for p in pieces])
         self.duration = np.array([p.duration for p in pieces])
-        self.deriv = np.stack([p._deriv for p in pieces])  # (P, 4, NUM_SEG, 4, 4)
+        # (P, NUM_SEG, power, nu * 4 + column): one batched matmul with the powers of u.
+        self.table = np.stack([p._table for p in pieces])
 
     def matches(self, plans: list[Plan]) -> bool:
         return len(plans) == len(self.plans) and all(a is b for a, b in zip(plans, self.plans, strict=True))
@@ -353,17 +356,20 @@ class PlanStack:
     def sample(self, t: ArrayLike) -> FloatArray:
         """Raw samples ``(4, n, k, 4)`` (see :meth:`Trajectory.raw_samples`) at times ``(n, k)``."""
         t = np.asarray(t, dtype=float)
-        which = np.broadcast_to(self.first[:, None], t.shape).copy()
-        for i in self.multi:
-            idx = np.searchsorted(np.asarray(self.plans[i].switch_times), t[i], side="right") - 1
-            which[i] += np.maximum(idx, 0)
+        which = self.first[:, None]  # one piece per plan: broadcasts over the times
+        if self.multi:
+            which = np.broadcast_to(which, t.shape).copy()
+            for i in self.multi:
+                idx = np.searchsorted(np.asarray(self.plans[i].switch_times), t[i], side="right") - 1
+                which[i] += np.maximum(idx, 0)
         t0, dur = self.t0[which], self.duration[which]
         tau = t - t0
         s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
         seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
         u = s - seg
-        coeffs = self.deriv[which, :, seg]  # (n, k, 4, 4, 4): nu, power, column
-        out = np.einsum("nkp,nkdpc->dnkc", u[..., None] ** np.arange(4), coeffs)
+        powers = np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)[..., None, :]
+        out = (powers @ self.table[which, seg])[..., 0, :]  # (n, k, 16)
+        out = out.reshape(*t.shape, 4, 4).transpose(2, 0, 1, 3)
         out[1:] *= (tau < dur)[None, :, :, None]
         return out
 

@@ -34,7 +34,16 @@ def _record(m, k, t0=0.0, collisions_dd=0, collisions_do=0, **arrays):
     }
     full.update({key: np.asarray(val) for key, val in arrays.items()})
     t = t0 + DT * np.arange(1, k + 1)
-    m.record(t, collisions_dd=collisions_dd, collisions_do=collisions_do, **full)
+    # As the environment does: the limits flag the samples, the metrics count them.
+    transl, yaw = m.limits.violations(full.pop("v"), full["a"], full["j"], full.pop("yaw_rate"))
+    m.record(
+        t,
+        collisions_dd=collisions_dd,
+        collisions_do=collisions_do,
+        transl_violation=transl,
+        yaw_violation=yaw,
+        **full,
+    )
     return t
 
 
