@@ -137,14 +137,15 @@ class Swarm:
         if samples is None:
             times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
             samples = self._committed_stack().sample(times)
+        due = np.array([self.decision_due(i) for i in range(self.n)], dtype=bool)
+        at_a = samples[:, np.arange(self.n), due.astype(np.int64)]  # (4, n, 4): the state at A
+        # Array views of the contexts, for the batched observation.
+        self._ctx_arrays = (at_a, due, self.t + lookahead * due)
         out = []
         for i in range(self.n):
-            due = self.decision_due(i)
-            col = 1 if due else 0
-            raw = samples[:, i, col]
+            raw = at_a[:, i]
             state = FlatState(raw[0, :3], raw[1, :3], raw[2, :3], float(raw[0, 3]), float(raw[1, 3]))
-            t_a = self.t + float(lookahead[i]) if due else self.t
-            out.append(DecisionContext(self.t, t_a, state, due))
+            out.append(DecisionContext(self.t, float(self._ctx_arrays[2][i]), state, bool(due[i])))
         return out
 
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
@@ -213,7 +214,7 @@ class Swarm:
             in_range.any(-1),
             in_view.any(-1),
             integrand,
-            int(np.triu(dd).sum()),
+            int(dd.sum()) // 2,  # dd is symmetric: each pair once
             int(do.sum()),
         )
         arrived_now = self._arrivals(ts, true_pos)
@@ -243,13 +244,14 @@ class Swarm:
             self.wait_until[i] = self.steps + 1 + self.rng.integers(0, self.cfg.backoff_steps + 1)
 
     def _run_events(self, ts: FloatArray) -> None:
-        bus = self.bus
+        bus, decon = self.bus, self.decon
+        t_next = min(bus.next_arrival(), *(d.next_event_time() for d in decon))
         for tk in ts:
-            if min([bus.next_arrival()] + [d.next_event_time() for d in self.decon]) > tk:
+            if t_next > tk:
                 continue
             # Drone by drone, delivering in between: a zero-delay message sent by one drone is
             # seen by the next one within the same simulation step.
-            for i, d in enumerate(self.decon):
+            for i, d in enumerate(decon):
                 if bus.next_arrival() <= tk:
                     self._deliver(tk)
                 if d.next_event_time() <= tk:
@@ -258,6 +260,7 @@ class Swarm:
                         self._set_status(i, status)
             if bus.next_arrival() <= tk:
                 self._deliver(tk)
+            t_next = min(bus.next_arrival(), *(d.next_event_time() for d in decon))
 
     def _deliver(self, t: float) -> None:
         for receiver, msg in self.bus.pop_due(t):
@@ -314,11 +317,15 @@ class Swarm:
 
     def _arrivals(self, ts: FloatArray, true_pos: FloatArray) -> NDArray[np.bool_]:
         tol = self.cfg.goal_tolerance
+        gap = true_pos - self.goals[None]
+        close = np.sum(gap * gap, axis=-1) <= tol * tol  # (k, n)
+        now = np.zeros(self.n, dtype=bool)
+        near = ~self.arrived & close.any(axis=0)
+        if not near.any():
+            return now
         ends = np.array([d.committed.last.pos_ctrl[-1] for d in self.decon])
         plan_ok = np.linalg.norm(ends - self.goals, axis=1) <= tol
-        close = np.linalg.norm(true_pos - self.goals[None], axis=-1) <= tol  # (k, n)
-        now = np.zeros(self.n, dtype=bool)
-        for i in np.nonzero(~self.arrived & plan_ok & close.any(axis=0))[0]:
+        for i in np.nonzero(near & plan_ok)[0]:
             self.arrived[i] = now[i] = True
             self.metrics.record_arrival(int(i), float(ts[np.argmax(close[:, i])]))
         return now
@@ -327,10 +334,8 @@ class Swarm:
     def observe_all(self, max_obstacles: int, max_agents: int) -> dict[str, FloatArray]:
         """Every drone's observation, stacked: each entry has a leading axis of ``n``."""
         n, m = self.n, self.obstacles.num
-        ctx = self.contexts
-        t_a = np.array([c.t_a for c in ctx])
-        p = np.array([c.state.p for c in ctx])
-        yaw = np.array([c.state.yaw for c in ctx])
+        at_a, due, t_a = self._ctx_arrays
+        p, yaw = at_a[0, :, :3], at_a[0, :, 3]
 
         obst_valid, obst = self.perception.predict_all(self.t, t_a[:, None] + FIT_TIMES, self.loc_error)
         obst_sizes = np.broadcast_to(self.obstacles.size, (n, m, 3))
@@ -362,15 +367,7 @@ class Swarm:
         agent_slots, agents_mask = encode_slots(
             ctrl[:, m:], agents_valid, agent_sizes, p, yaw, max_agents, "agents"
         )
-        own = encode_own(
-            p,
-            np.array([c.state.v for c in ctx]),
-            np.array([c.state.a for c in ctx]),
-            yaw,
-            np.array([c.state.yaw_rate for c in ctx]),
-            self.goals,
-            np.array([c.due for c in ctx]),
-        )
+        own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due)
         return {
             "own": own,
             "obstacles": obstacles,

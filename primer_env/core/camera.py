@@ -33,9 +33,7 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     # Rodrigues form of the minimal rotation e_z -> zb, written without a division by sin.
     k = 1.0 / np.maximum(1.0 + c, 1e-9)
     ab = -a * b * k
-    r_abc = np.stack(
-        [1.0 - a * a * k, ab, a, ab, 1.0 - b * b * k, b, -a, -b, c], axis=-1
-    ).reshape(-1, 3, 3)
+    r_abc = np.stack([1.0 - a * a * k, ab, a, ab, 1.0 - b * b * k, b, -a, -b, c], axis=-1).reshape(-1, 3, 3)
     flip = c < -1.0 + 1e-9
     if flip.any():
         r_abc[flip] = np.diag([1.0, -1.0, -1.0])

@@ -44,19 +44,6 @@ class SweptBoxes:
     def __len__(self) -> int:
         return len(self.t_lo)
 
-    @functools.cached_property
-    def bounds(self) -> tuple[float, ...]:
-        """One box around all the boxes, ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)``."""
-        if len(self) == 0:
-            return (np.inf,) * 3 + (-np.inf,) * 3
-        return (*self.lo.min(axis=0).tolist(), *self.hi.max(axis=0).tolist())
-
-    def may_meet(self, other: SweptBoxes, margin: tuple[float, float, float]) -> bool:
-        """False when the two lists' overall boxes are apart by more than ``margin`` (cheap)."""
-        a, b = self.bounds, other.bounds
-        # Plain floats: this pre-test runs for every stored plan at every check.
-        return all(a[i] - margin[i] <= b[i + 3] and b[i] <= a[i + 3] + margin[i] for i in range(3))
-
     def clip(self, t_from: float, t_to: float = np.inf) -> SweptBoxes:
         """Boxes whose interval meets ``[t_from, t_to]``, their intervals cut to it."""
         if len(self) == 0 or (self.t_lo.min() >= t_from and self.t_hi.max() <= t_to):
@@ -93,6 +80,40 @@ def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBox
     )
     cache[pieces] = boxes
     return boxes
+
+
+Bounds = tuple[float, float, float, float, float, float]
+
+
+def trajectory_bounds(traj: Trajectory) -> Bounds:
+    """A box around a trajectory's whole flight and hover, ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)``.
+
+    The control points' box: the curve lies in their convex hull. Cheap, so conflict checks
+    test it before building any swept boxes.
+    """
+    cached = traj.__dict__.get("_bounds")
+    if cached is None:
+        cached = (*traj.pos_ctrl.min(axis=0).tolist(), *traj.pos_ctrl.max(axis=0).tolist())
+        traj.__dict__["_bounds"] = cached
+    return cached
+
+
+def plan_bounds(plan: Plan) -> Bounds:
+    """The union of the pieces' :func:`trajectory_bounds` (conservative for the flown windows)."""
+    cached = plan.__dict__.get("_bounds")
+    if cached is None:
+        parts = [trajectory_bounds(p) for p in plan.pieces]
+        cached = (
+            *(min(b[i] for b in parts) for i in range(3)),
+            *(max(b[i] for b in parts) for i in range(3, 6)),
+        )
+        plan.__dict__["_bounds"] = cached
+    return cached
+
+
+def bounds_meet(a: Bounds, b: Bounds, margin: tuple[float, float, float]) -> bool:
+    """False when two bounding boxes are apart by more than ``margin`` on some axis."""
+    return all(a[i] - margin[i] <= b[i + 3] and b[i] <= a[i + 3] + margin[i] for i in range(3))
 
 
 @functools.cache

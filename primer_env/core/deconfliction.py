@@ -32,7 +32,15 @@ from enum import IntEnum
 import numpy as np
 from numpy.typing import ArrayLike
 
-from primer_env.core.collision import SweptBoxes, conflict, plan_boxes, trajectory_boxes
+from primer_env.core.collision import (
+    SweptBoxes,
+    bounds_meet,
+    conflict,
+    plan_bounds,
+    plan_boxes,
+    trajectory_bounds,
+    trajectory_boxes,
+)
 from primer_env.core.comm import Message, MessageBus
 from primer_env.core.trajectory import Plan, Trajectory
 
@@ -85,6 +93,7 @@ class Deconflictor:
         self._t_a = np.inf
         self._t_commit = np.inf
         self._t_decision = 0.0
+        self._checked: dict[int, Plan] = {}
         self.t_status = 0.0  # sim time of the last status change
 
     # -- lifecycle ---------------------------------------------------------------------------
@@ -136,7 +145,8 @@ class Deconflictor:
             if not self.enabled:
                 return self._commit(t, bus)
             # The candidate equals the committed plan before A: only the new part needs checks.
-            self._candidate_boxes = trajectory_boxes(self._new)
+            self._candidate_boxes = None  # built on first need
+            self._checked = {}
             if self._conflicts_with(*(m for _, m in self.received.values())):
                 return self._finish(PlanStatus.CONFLICT, t)
             self.status = PlanStatus.DELAY_CHECK
@@ -157,16 +167,27 @@ class Deconflictor:
 
     # -- internals ---------------------------------------------------------------------------
     def _conflicts_with(self, *messages: TrajectoryMessage) -> bool:
-        """Whether the candidate conflicts with any plan (committed or candidate) in ``messages``."""
-        boxes = self._candidate_boxes
-        others = [
-            b
-            for msg in messages
-            for plan in (msg.committed, msg.candidate)
-            if plan is not None and (b := plan_boxes(plan)).may_meet(boxes, self._margin_tuple)
-        ]
+        """Whether the candidate conflicts with any plan (committed or candidate) in ``messages``.
+
+        Plans whose bounding box is apart from the candidate's are cleared without building swept
+        boxes. A plan already found clear of this candidate is not tested again (a commit
+        message carries the very plan that was announced as candidate); the checked plans stay
+        referenced so their identities remain unique.
+        """
+        checked, margin = self._checked, self._margin_tuple
+        bounds = trajectory_bounds(self._new)
+        others = []
+        for msg in messages:
+            for plan in (msg.committed, msg.candidate):
+                if plan is None or id(plan) in checked:
+                    continue
+                checked[id(plan)] = plan
+                if bounds_meet(bounds, plan_bounds(plan), margin):
+                    others.append(plan_boxes(plan))
         if not others:
             return False
+        if self._candidate_boxes is None:
+            self._candidate_boxes = trajectory_boxes(self._new)
         return conflict(self._candidate_boxes, SweptBoxes.concat(others), self.margin)
 
     def _revert(self, t: float, bus: MessageBus, status: PlanStatus = PlanStatus.CONFLICT) -> PlanStatus:
@@ -185,6 +206,7 @@ class Deconflictor:
         self.status = status
         self.t_status = t
         self._new = self._candidate = self._candidate_boxes = None
+        self._checked: dict[int, Plan] = {}
         self._t_avail = self._t_a = self._t_commit = np.inf
         return status
 

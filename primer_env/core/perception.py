@@ -209,7 +209,7 @@ class Perception:
         safe_last = np.where(known, t_last, 0.0)
         s = np.minimum(times[:, None, :], safe_last[..., None] + self.cfg.extrapolate)
         dt = s - safe_last[..., None]  # (nd, no, m)
-        pos = np.einsum("dotk,dokc->dotc", dt[..., None] ** np.arange(3), coeffs)
+        pos = np.stack([np.ones_like(dt), dt, dt * dt], axis=-1) @ coeffs  # (nd, no, m, 3)
         return known, np.where(known[..., None, None], pos, 0.0)
 
     def predict(
