@@ -94,6 +94,7 @@ class Renderer:
         top.set_ylabel("y [m]")
         side.set_xlim(lo[0], hi[0])
         side.set_ylim(min(lo[2], -0.5), max(hi[2], 3.0))
+        side.set_aspect("equal", adjustable="box")
         side.set_title("side view")
         side.set_xlabel("x [m]")
         side.set_ylabel("z [m]")
