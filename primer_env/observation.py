@@ -55,7 +55,7 @@ def _fit_matrix() -> FloatArray:
 
 def fit_ctrl(samples: FloatArray) -> FloatArray:
     """Control points ``(..., 10, 3)`` fitted to centre samples ``(..., 20, 3)`` at :data:`FIT_TIMES`."""
-    return np.einsum("cs,...sd->...cd", _fit_matrix(), samples)
+    return np.matmul(_fit_matrix(), samples)
 
 
 def decode_ctrl(slot: FloatArray) -> tuple[FloatArray, FloatArray]:

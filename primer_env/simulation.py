@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 from primer_env.config import EnvConfig
 from primer_env.core.camera import Camera, attitude_from_flat
 from primer_env.core.comm import MessageBus
-from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate
+from primer_env.core.cost import CostWeights, fov_rate
 from primer_env.core.deconfliction import Deconflictor, PlanStatus
 from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
@@ -188,9 +188,9 @@ class Swarm:
         cam = true_pos.reshape(-1, 3)
         pts = np.repeat(obs_pos, n, axis=0)  # (k*n, m, 3)
         if m:
-            in_view = self.camera.in_fov(rot, cam, pts).reshape(k, n, m)
-            in_range = self.camera.in_range(cam, pts).reshape(k, n, m)
-            integrand = fov_rate(cos_off_axis(rot, cam, pts), cfg.fov_x_deg).reshape(k, n)
+            in_view, in_range, cos_axis = self.camera.view(rot, cam, pts)
+            in_view, in_range = in_view.reshape(k, n, m), in_range.reshape(k, n, m)
+            integrand = fov_rate(cos_axis, cfg.fov_x_deg).reshape(k, n)
             self._detect(ts, in_view, obs_pos, err)
         else:
             in_view = in_range = np.zeros((k, n, 0), dtype=bool)

@@ -30,17 +30,16 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     norm = np.linalg.norm(xi, axis=1, keepdims=True)
     zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
     a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
-    # Rodrigues form of the minimal rotation e_z -> zb, written without a division by sin.
+    # Columns of the minimal rotation e_z -> zb (Rodrigues, without a division by sin) ...
     k = 1.0 / np.maximum(1.0 + c, 1e-9)
-    ab = -a * b * k
-    r_abc = np.stack([1.0 - a * a * k, ab, a, ab, 1.0 - b * b * k, b, -a, -b, c], axis=-1).reshape(-1, 3, 3)
+    col0 = np.stack([1.0 - a * a * k, -a * b * k, -a], axis=1)
+    col1 = np.stack([-a * b * k, 1.0 - b * b * k, -b], axis=1)
     flip = c < -1.0 + 1e-9
-    if flip.any():
-        r_abc[flip] = np.diag([1.0, -1.0, -1.0])
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    zero, one = np.zeros_like(cy), np.ones_like(cy)
-    r_yaw = np.stack([cy, -sy, zero, sy, cy, zero, zero, zero, one], axis=-1).reshape(-1, 3, 3)
-    return r_abc @ r_yaw
+    if flip.any():  # thrust straight down: that chart is singular, flip about x
+        col0[flip], col1[flip] = (1.0, 0.0, 0.0), (0.0, -1.0, 0.0)
+    # ... then the heading: R = R_abc @ R_z(yaw), written column by column.
+    cy, sy = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    return np.stack([col0 * cy + col1 * sy, col1 * cy - col0 * sy, zb], axis=2)
 
 
 @dataclass(frozen=True)
@@ -73,6 +72,21 @@ class Camera:
     def tan_half_y(self) -> float:
         return float(np.tan(np.deg2rad(self.fov_y_deg) / 2.0))
 
+    def view(
+        self, rot: ArrayLike, cam_pos: ArrayLike, points: ArrayLike
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], FloatArray]:
+        """:meth:`in_fov`, :meth:`in_range` and the cosine of each point's angle off the camera
+        axis, from one pass over the geometry (same shapes as :meth:`in_fov`)."""
+        rot = np.asarray(rot, float).reshape(-1, 3, 3)
+        cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
+        rel = _points(points, len(cam_pos)) - cam_pos[:, None, :]
+        body = rel @ rot  # rows R^T (P - p)
+        x = body[..., 0]
+        dist = np.sqrt(np.sum(rel * rel, axis=-1))
+        in_range = dist <= self.depth
+        inside = (np.abs(body[..., 1]) <= self.tan_half_x * x) & (np.abs(body[..., 2]) <= self.tan_half_y * x)
+        return (x > 0.0) & inside & in_range, in_range, x / np.maximum(dist, 1e-9)
+
     def in_range(self, cam_pos: ArrayLike, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether each point is within ``depth`` of the camera; shape ``(n, m)``."""
         cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
@@ -90,15 +104,7 @@ class Camera:
         Returns:
             Boolean array of shape ``(n, m)``.
         """
-        rot = np.asarray(rot, float).reshape(-1, 3, 3)
-        cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
-        points = _points(points, len(cam_pos))
-        rel = points - cam_pos[:, None, :]
-        body = np.einsum("nji,nmj->nmi", rot, rel)  # R^T (P - p)
-        x, y, z = body[..., 0], body[..., 1], body[..., 2]
-        ahead = x > 0.0
-        inside = (np.abs(y) <= self.tan_half_x * x) & (np.abs(z) <= self.tan_half_y * x)
-        return ahead & inside & (np.linalg.norm(rel, axis=-1) <= self.depth)
+        return self.view(rot, cam_pos, points)[0]
 
 
 def _points(points: ArrayLike, n: int) -> FloatArray:

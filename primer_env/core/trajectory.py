@@ -119,6 +119,20 @@ def _sample_matrix() -> FloatArray:
     return mat
 
 
+@functools.cache
+def _table_matrix() -> FloatArray:
+    """:func:`_sample_matrix` laid out as ``(NUM_SEG * power * nu, 19)`` for one matmul."""
+    mat = np.ascontiguousarray(_sample_matrix().transpose(1, 2, 0, 3).reshape(-1, NUM_POS_CTRL + NUM_YAW_CTRL))
+    mat.setflags(write=False)
+    return mat
+
+
+def _inverse_powers(h: float) -> FloatArray:
+    """``h ** -nu`` for nu = 0..3 (the chain rule from local time u to time t)."""
+    inv = 1.0 / h
+    return np.array([1.0, inv, inv * inv, inv * inv * inv])
+
+
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
     pos_rhs = np.stack([state.p, state.v * duration, state.a * duration**2])
@@ -176,14 +190,11 @@ class Trajectory:
         ctrl = np.zeros((NUM_POS_CTRL + NUM_YAW_CTRL, 4))
         ctrl[:NUM_POS_CTRL, :3] = self.pos_ctrl
         ctrl[NUM_POS_CTRL:, 3] = self.yaw_ctrl
-        h = self.duration / NUM_SEG
-        # _deriv[nu, seg, k, c] multiplies u**k in d^nu/dt^nu of column c (x, y, z, yaw) inside
-        # segment seg: one lookup and one product give every sampled quantity.
-        deriv = np.einsum("dski,ic->dskc", _sample_matrix(), ctrl)
-        deriv /= (h ** np.arange(4))[:, None, None, None]
-        object.__setattr__(self, "_deriv", deriv)
-        # The same numbers laid out for batched matmuls: (seg, power, nu * 4 + column).
-        object.__setattr__(self, "_table", deriv.transpose(1, 2, 0, 3).reshape(NUM_SEG, 4, 16))
+        # _table[seg, k, nu * 4 + c] multiplies u**k in d^nu/dt^nu of column c (x, y, z, yaw)
+        # inside segment seg: one lookup and one batched matmul give every sampled quantity.
+        table = (_table_matrix() @ ctrl).reshape(NUM_SEG, 4, 4, 4)
+        table *= _inverse_powers(self.duration / NUM_SEG)[:, None]
+        object.__setattr__(self, "_table", table.reshape(NUM_SEG, 4, 16))
 
     @functools.cached_property
     def pos(self) -> BSpline:
@@ -343,8 +354,13 @@ class PlanStack:
     def __init__(self, plans: list[Plan]) -> None:
         self.plans = tuple(plans)
         pieces = [piece for plan in plans for piece in plan.pieces]
-        self.first = np.cumsum([0] + [len(plan.pieces) for plan in plans[:-1]])
-        self.multi = [i for i, plan in enumerate(plans) if len(plan.pieces) > 1]
+        counts = [len(plan.pieces) for plan in plans]
+        self.first = np.cumsum([0, *counts[:-1]])
+        # Switch times padded with +inf: the piece flown at t is the number of switches <= t.
+        self.switches = np.full((len(plans), max(counts)), np.inf)
+        for i, plan in enumerate(plans):
+            self.switches[i, : counts[i]] = plan.switch_times
+        self.multi = max(counts) > 1
         self.t0 = np.array([p.t0 for p in pieces])
         self.duration = np.array([p.duration for p in pieces])
         # (P, NUM_SEG, power, nu * 4 + column): one batched matmul with the powers of u.
@@ -358,10 +374,8 @@ class PlanStack:
         t = np.asarray(t, dtype=float)
         which = self.first[:, None]  # one piece per plan: broadcasts over the times
         if self.multi:
-            which = np.broadcast_to(which, t.shape).copy()
-            for i in self.multi:
-                idx = np.searchsorted(np.asarray(self.plans[i].switch_times), t[i], side="right") - 1
-                which[i] += np.maximum(idx, 0)
+            flown = np.sum(t[:, :, None] >= self.switches[:, None, 1:], axis=-1)
+            which = which + flown
         t0, dur = self.t0[which], self.duration[which]
         tau = t - t0
         s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)

@@ -176,3 +176,23 @@ def test_batched_cameras_and_points():
 def test_invalid_camera_raises(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Camera(**kwargs)
+
+
+def test_view_matches_in_fov_in_range_and_the_off_axis_cosine():
+    from primer_env.core.cost import cos_off_axis
+
+    rng = np.random.default_rng(11)
+    rot = attitude_from_flat(rng.normal(0, 5, (6, 3)), rng.uniform(-np.pi, np.pi, 6))
+    cam_pos = rng.normal(size=(6, 3))
+    points = cam_pos[:, None, :] + rng.normal(0, 4, (6, 50, 3))
+    camera = Camera()
+    in_view, in_range, cos_axis = camera.view(rot, cam_pos, points)
+    np.testing.assert_array_equal(in_range, camera.in_range(cam_pos, points))
+    np.testing.assert_allclose(cos_axis, cos_off_axis(rot, cam_pos, points), atol=1e-12)
+    # Inside the frustum means in front, in range and within both half-angles (computed here).
+    rel = np.einsum("nji,nmj->nmi", rot, points - cam_pos[:, None, :])
+    ang_x = np.degrees(np.arctan2(np.abs(rel[..., 1]), rel[..., 0]))
+    ang_y = np.degrees(np.arctan2(np.abs(rel[..., 2]), rel[..., 0]))
+    expected = (rel[..., 0] > 0) & (ang_x <= 38.0) & (ang_y <= 23.5) & in_range
+    np.testing.assert_array_equal(in_view, expected)
+    assert in_view.any() and (~in_view).any()
