@@ -82,10 +82,8 @@ def observation_space(max_obstacles: int, max_agents: int) -> spaces.Dict:
 def yaw_rotations(yaw: FloatArray) -> FloatArray:
     """Rotations about z, shape ``(n, 3, 3)`` (frame f to world)."""
     c, s = np.cos(yaw), np.sin(yaw)
-    rot = np.zeros((len(yaw), 3, 3))
-    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
-    rot[:, 2, 2] = 1.0
-    return rot
+    zero, one = np.zeros_like(c), np.ones_like(c)
+    return np.stack([c, -s, zero, s, c, zero, zero, zero, one], axis=-1).reshape(-1, 3, 3)
 
 
 def encode_own(
@@ -98,22 +96,17 @@ def encode_own(
     due: FloatArray,
 ) -> FloatArray:
     """The ``own`` entries of ``n`` drones from their states at A: shape ``(n, 11)``."""
-    rot = yaw_rotations(yaw)
-    to_f = lambda x: np.einsum("ni,nij->nj", x, rot)  # noqa: E731  (x @ R per drone)
-    g = to_f(goal - p)
-    dist = np.linalg.norm(g, axis=1, keepdims=True)
-    g = g * np.minimum(1.0, GOAL_SCALE / np.maximum(dist, 1e-12))
-    own = np.concatenate(
-        [
-            to_f(v) / VEL_SCALE,
-            to_f(a) / ACC_SCALE,
-            yaw_rate[:, None] / YAW_RATE_SCALE,
-            g / GOAL_SCALE,
-            due[:, None].astype(float),
-        ],
-        axis=1,
-    )
-    return np.clip(own, -1.0, 1.0)
+    # v, a and the goal offset into frame f with one batched product (rows times R).
+    local = np.stack([v, a, goal - p], axis=1) @ yaw_rotations(yaw)
+    g = local[:, 2]
+    dist = np.sqrt(np.sum(g * g, axis=1, keepdims=True))
+    own = np.empty((len(p), OWN_DIM))
+    own[:, 0:3] = local[:, 0] / VEL_SCALE
+    own[:, 3:6] = local[:, 1] / ACC_SCALE
+    own[:, 6] = yaw_rate / YAW_RATE_SCALE
+    own[:, 7:10] = g * (np.minimum(1.0, GOAL_SCALE / np.maximum(dist, 1e-12)) / GOAL_SCALE)
+    own[:, 10] = due
+    return np.clip(own, -1.0, 1.0, out=own)
 
 
 def encode_slots(
@@ -159,4 +152,4 @@ def encode_slots(
     slots[:, :used, :30] = local.reshape(n, used, 30) * (keep[:, :, None] / POS_SCALE)
     slots[:, :used, 30:] = sizes[rows, order] * (keep[:, :, None] / BOX_SCALE)
     mask[:, :used] = keep
-    return np.clip(slots, -1.0, 1.0), mask
+    return np.clip(slots, -1.0, 1.0, out=slots), mask

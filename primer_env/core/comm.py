@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 
-@dataclass(frozen=True)
-class Message:
+class Message(NamedTuple):
     """A delivered broadcast: who sent it, when, its per-sender sequence number and payload."""
 
     sender: int
@@ -45,18 +43,26 @@ class MessageBus:
         self.rng = rng
         self._heap: list[tuple[float, int, int, Message]] = []
         self._counter = itertools.count()
+        self._delays: list[float] = []
+        self._next = 0
 
     def broadcast(self, t: float, sender: int, kind: str, seq: int, payload: Any) -> None:
         """Send ``payload`` at time ``t`` to every node but the sender."""
         msg = Message(sender, kind, seq, t, payload)
-        receivers = [r for r in range(self.num_nodes) if r != sender]
-        delays = (
-            self.rng.uniform(0.0, self.delta_max, len(receivers))
-            if self.delta_max
-            else np.zeros(len(receivers))
-        )
-        for r, d in zip(receivers, delays, strict=True):
-            heapq.heappush(self._heap, (t + float(d), next(self._counter), r, msg))
+        heap, counter = self._heap, self._counter
+        for r in range(self.num_nodes):
+            if r != sender:
+                heapq.heappush(heap, (t + self._delay(), next(counter), r, msg))
+
+    def _delay(self) -> float:
+        # Delays are drawn in blocks (one generator call per 256 messages, same stream).
+        if self._next >= len(self._delays):
+            self._delays = (
+                self.rng.uniform(0.0, self.delta_max, 256).tolist() if self.delta_max else [0.0] * 256
+            )
+            self._next = 0
+        self._next += 1
+        return self._delays[self._next - 1]
 
     def pop_due(self, t: float) -> list[tuple[int, Message]]:
         """Every ``(receiver, message)`` whose arrival time is ``<= t``, in arrival order."""

@@ -122,7 +122,8 @@ def _sample_matrix() -> FloatArray:
 @functools.cache
 def _table_matrix() -> FloatArray:
     """:func:`_sample_matrix` laid out as ``(NUM_SEG * power * nu, 19)`` for one matmul."""
-    mat = np.ascontiguousarray(_sample_matrix().transpose(1, 2, 0, 3).reshape(-1, NUM_POS_CTRL + NUM_YAW_CTRL))
+    mat = _sample_matrix().transpose(1, 2, 0, 3).reshape(-1, NUM_POS_CTRL + NUM_YAW_CTRL)
+    mat = np.ascontiguousarray(mat)
     mat.setflags(write=False)
     return mat
 
