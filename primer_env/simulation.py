@@ -297,8 +297,8 @@ class Swarm:
         seen = seen & frame[:, None, None]
         if not seen.any():
             return
-        noise = self.rng.normal(0.0, self.cfg.detection_noise, (*seen.shape, 3))
-        measured = obs_pos[:, None] + err[:, :, None] + noise
+        measured = obs_pos[:, None] + err[:, :, None]  # in each drone's estimated frame
+        measured[seen] += self.rng.normal(0.0, self.cfg.detection_noise, (int(seen.sum()), 3))
         self.perception.detect(ts, seen, measured)
 
     def _share_tracks(self) -> None:

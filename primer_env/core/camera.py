@@ -30,16 +30,26 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     norm = np.linalg.norm(xi, axis=1, keepdims=True)
     zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
     a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
-    # Columns of the minimal rotation e_z -> zb (Rodrigues, without a division by sin) ...
-    k = 1.0 / np.maximum(1.0 + c, 1e-9)
-    col0 = np.stack([1.0 - a * a * k, -a * b * k, -a], axis=1)
-    col1 = np.stack([-a * b * k, 1.0 - b * b * k, -b], axis=1)
+    # R_abc (the minimal rotation e_z -> zb, Rodrigues) has columns e_x - a w and e_y - b w with
+    # w = (a, b, 0) / (1 + c) + e_z; the heading then rotates them by the yaw in their plane.
+    w = zb / np.maximum(1.0 + c, 1e-9)[:, None]
+    w[:, 2] = 1.0
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    x = np.stack([cy, sy, np.zeros_like(cy)], axis=1) - (a * cy + b * sy)[:, None] * w
+    y = np.stack([-sy, cy, np.zeros_like(cy)], axis=1) - (b * cy - a * sy)[:, None] * w
+    rot = np.stack([x, y, zb], axis=2)
     flip = c < -1.0 + 1e-9
-    if flip.any():  # thrust straight down: that chart is singular, flip about x
-        col0[flip], col1[flip] = (1.0, 0.0, 0.0), (0.0, -1.0, 0.0)
-    # ... then the heading: R = R_abc @ R_z(yaw), written column by column.
-    cy, sy = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-    return np.stack([col0 * cy + col1 * sy, col1 * cy - col0 * sy, zb], axis=2)
+    if flip.any():  # thrust straight down: that chart is singular, flip about x (then the yaw)
+        cf, sf = np.cos(yaw[flip]), np.sin(yaw[flip])
+        rot[flip] = np.diag([1.0, -1.0, -1.0]) @ np.stack(
+            [
+                np.stack([cf, -sf, 0 * cf], -1),
+                np.stack([sf, cf, 0 * cf], -1),
+                np.tile([0.0, 0.0, 1.0], (len(cf), 1)),
+            ],
+            axis=1,
+        )
+    return rot
 
 
 @dataclass(frozen=True)

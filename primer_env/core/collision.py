@@ -165,9 +165,7 @@ def conflict(a: SweptBoxes, b: SweptBoxes, margin: ArrayLike) -> bool:
         return False
     if not isinstance(margin, np.ndarray) or margin.shape != (3,):
         margin = np.broadcast_to(np.asarray(margin, float), (3,))
-    time_ok = (a.t_lo[:, None] <= b.t_hi[None, :]) & (b.t_lo[None, :] <= a.t_hi[:, None])
-    if not time_ok.any():
-        return False
-    ia, ib = np.nonzero(time_ok)
-    space_ok = np.all((a.lo[ia] - margin <= b.hi[ib]) & (b.lo[ib] <= a.hi[ia] + margin), axis=1)
-    return bool(space_ok.any())
+    # All pairs at once (the lists are short): meet in time, and on every axis in space.
+    meet = (a.t_lo[:, None] <= b.t_hi[None, :]) & (b.t_lo[None, :] <= a.t_hi[:, None])
+    meet &= np.all((a.lo[:, None] - margin <= b.hi[None]) & (b.lo[None] <= a.hi[:, None] + margin), axis=-1)
+    return bool(meet.any())
