@@ -21,13 +21,19 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Weights of the cost terms (the original's panther.yaml values by default)."""
+    """Weights of the cost terms.
+
+    The original's panther.yaml values, except ``time``: with its 0.001 the FOV reward (about
+    -1 per second with an obstacle in view) makes every plan take the longest allowed time, and a
+    receding-horizon planner then slows down forever near the goal. 2.0 outweighs it (tuned on
+    the single-trefoil scene: 5-9 s for the 8.5 m diagonal, FOV rate above 90 %).
+    """
 
     jerk: float = 0.0
     yaw: float = 0.01
     fov: float = 100.0
     final: float = 100.0
-    time: float = 0.001
+    time: float = 2.0
 
     def __post_init__(self) -> None:
         for name, val in asdict(self).items():

@@ -93,8 +93,14 @@ def _start_matrix(degree: int, r: int) -> FloatArray:
 
 
 @functools.cache
-def _start_inverse(degree: int, r: int) -> FloatArray:
-    return np.linalg.inv(_start_matrix(degree, r))
+def start_inverse(degree: int, r: int) -> FloatArray:
+    """``(r+1, r+1)``: the first control points from ``(c(0), c'(0) T, ..., c^(r)(0) T^r)``.
+
+    The experts use it symbolically; :func:`start_ctrl` numerically.
+    """
+    mat = np.linalg.inv(_start_matrix(degree, r))
+    mat.setflags(write=False)
+    return mat
 
 
 @functools.cache
@@ -137,9 +143,9 @@ def _inverse_powers(h: float) -> FloatArray:
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
     pos_rhs = np.stack([state.p, state.v * duration, state.a * duration**2])
-    q = _start_inverse(POS_DEGREE, 2) @ pos_rhs
+    q = start_inverse(POS_DEGREE, 2) @ pos_rhs
     yaw_rhs = np.array([state.yaw, state.yaw_rate * duration])
-    y = _start_inverse(YAW_DEGREE, 1) @ yaw_rhs
+    y = start_inverse(YAW_DEGREE, 1) @ yaw_rhs
     return q, y
 
 

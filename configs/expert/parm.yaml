@@ -1,0 +1,25 @@
+# PARM: total time (time_factor x the double-integrator minimum time) and the separating
+# planes (from the initial guess) are fixed.
+variant: parm
+num_trajs: 1            # the paper's "# trajs": 1 or 6
+weights:                # panther.yaml's, but time (0.001 there): see CostWeights
+  jerk: 0.0
+  yaw: 0.01
+  fov: 100.0
+  final: 100.0
+  time: 2.0
+limits:                 # the paper's benchmark limits (per axis)
+  v: 2.0                # m/s
+  a: 10.0               # m/s^2
+  j: 30.0               # m/s^3
+  yaw_rate: 6.28        # rad/s
+planning_radius: 10.0   # m
+drone_size: 0.2         # m, full edge
+margin: 0.15            # m, localization bounds + prediction-fit error
+time_factor: 1.1        # PARM only
+fov_x_deg: 76.0
+fov_samples: 29         # Simpson samples (odd)
+obstacle_samples: 2     # per segment, each swept over its share of the segment
+max_iter: 200
+max_cpu_time: 1.0       # s per IPOPT solve -> status "timeout"
+tol: 1.0e-6

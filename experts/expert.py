@@ -1,0 +1,164 @@
+"""``Expert.solve(obs) -> Label``: PARM / PARM* on one drone's observation, in any process."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from primer_env.core.bspline import BSpline
+from primer_env.core.trajectory import (
+    ACTION_DIM,
+    POS_DEGREE,
+    POS_SCALE,
+    YAW_SCALE,
+    action_from_duration,
+)
+from primer_env.observation import HORIZON
+
+from experts.config import ExpertConfig
+from experts.guesses import (
+    guess_ctrl,
+    position_guesses,
+    separating_planes,
+    total_time_guess,
+    yaw_guess,
+)
+from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
+from experts.scene import Scene, scene_from_observation
+
+FloatArray = NDArray[np.float64]
+STATUSES = ("optimal", "feasible", "infeasible", "timeout", "error")
+_DISTINCT = 1e-3  # actions closer than this (max abs) are the same solution
+
+
+@dataclass(frozen=True)
+class Label:
+    """An expert's answer for one observation.
+
+    Attributes:
+        actions: up to ``num_trajs`` trajectories in the env's 22-number encoding, best first,
+            shape ``(k, 22)`` (``k = 0`` when nothing was solved; never NaN).
+        costs: their costs, shape ``(k,)``.
+        status: ``optimal`` (some solve converged), ``feasible`` (only acceptable-level solves),
+            ``infeasible``, ``timeout`` or ``error``.
+        solve_time: wall-clock seconds of the whole call.
+        message: what went wrong, for ``error`` (and the IPOPT statuses otherwise).
+        statuses: the status of each solved guess, in guess order.
+    """
+
+    actions: FloatArray
+    costs: FloatArray
+    status: str
+    solve_time: float
+    message: str = ""
+    statuses: tuple[str, ...] = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "feasible") and len(self.actions) > 0
+
+    @staticmethod
+    def failure(status: str, message: str, started: float) -> Label:
+        return Label(np.zeros((0, ACTION_DIM)), np.zeros(0), status, time.perf_counter() - started, message)
+
+
+class Expert:
+    """PARM or PARM* (``config.variant``), with one compiled NLP per (obstacles, agents) shape.
+
+    ``solve`` never raises on bad input or solver trouble: it returns a :class:`Label` with
+    status ``error`` and a message, so a labeling worker survives.
+    """
+
+    def __init__(self, config: ExpertConfig | None = None) -> None:
+        self.cfg = config or ExpertConfig()
+        self._nlps: dict[tuple[int, int], TrajectoryNLP] = {}
+
+    def nlp(self, num_obstacles: int, num_agents: int) -> TrajectoryNLP:
+        """The compiled problem for this many slots (built on first use, then reused)."""
+        key = (num_obstacles, num_agents)
+        if key not in self._nlps:
+            self._nlps[key] = TrajectoryNLP(self.cfg, num_obstacles, num_agents)
+        return self._nlps[key]
+
+    def solve(self, obs: dict) -> Label:
+        started = time.perf_counter()
+        try:
+            scene = scene_from_observation(obs)
+        except ValueError as exc:
+            return Label.failure("error", str(exc), started)
+        try:
+            return self._solve_scene(scene, started)
+        except Exception as exc:  # a solver failure must not kill a labeling pool
+            return Label.failure("error", f"{type(exc).__name__}: {exc}", started)
+
+    # -- internals -------------------------------------------------------------------------
+    def slot_data(self, scene: Scene) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Per slot (obstacles, then agents): control points, inflated half-extents, speeds."""
+        cfg = self.cfg
+        ctrl = np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]).reshape(-1, 10, 3)
+        size = np.concatenate([scene.obstacle_size, scene.agent_size]).reshape(-1, 3)
+        half = size / 2.0 + cfg.drone_size / 2.0 + cfg.margin
+        # Per-axis speed bound of each prediction: its derivative's control points bound it.
+        speed = np.array([np.abs(BSpline(c, POS_DEGREE, HORIZON).derivative().ctrl).max(axis=0) for c in ctrl])
+        return ctrl, half, speed.reshape(-1, 3)
+
+    def _solve_scene(self, scene: Scene, started: float) -> Label:
+        cfg = self.cfg
+        nlp = self.nlp(*scene.shape)
+        ctrl, half, speed = self.slot_data(scene)
+        total_t = total_time_guess(scene.goal, cfg.limits.v, cfg.limits.a, cfg.time_factor)
+        yaw = yaw_guess(scene.obstacle_ctrl, scene.goal)
+        found: list[tuple[float, FloatArray]] = []
+        statuses, messages = [], []
+        for free in position_guesses(scene.goal, cfg.num_trajs):
+            planes = separating_planes(guess_ctrl(scene.start, free, total_t), total_t, ctrl, half, speed,
+                                       cfg.obstacle_samples)
+            x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
+            if nlp.star:
+                x0 = np.concatenate([x0, [total_t], planes])
+                params = nlp.pack_params(scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal,
+                                         ctrl, half, speed)
+            else:
+                params = nlp.pack_params(scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal,
+                                         ctrl, half, speed, total_t, planes)
+            sol = nlp.solve(x0, params)
+            statuses.append(sol.status)
+            messages.append(sol.return_status)
+            action = self.to_action(sol, total_t)
+            if sol.status in ("optimal", "feasible") and np.all(np.abs(action) <= 1.0 + 1e-6):
+                found.append((sol.cost, np.clip(action, -1.0, 1.0), sol.status))
+        kept: list[tuple[float, FloatArray, str]] = []
+        for cost, action, status in sorted(found, key=lambda item: (item[2] != "optimal", item[0])):
+            if all(np.max(np.abs(action - other)) > _DISTINCT for _, other, _ in kept):
+                kept.append((cost, action, status))
+        kept = kept[: cfg.num_trajs]
+        if kept:
+            status = "optimal" if any(s == "optimal" for _, _, s in kept) else "feasible"
+        elif statuses and all(s == "timeout" for s in statuses):
+            status = "timeout"
+        elif "infeasible" in statuses or "timeout" in statuses:
+            status = "infeasible"
+        else:
+            status = "error"
+        return Label(
+            actions=np.array([a for _, a, _ in kept]).reshape(-1, ACTION_DIM),
+            costs=np.array([c for c, _, _ in kept]),
+            status=status,
+            solve_time=time.perf_counter() - started,
+            message=", ".join(messages),
+            statuses=tuple(statuses),
+        )
+
+    def to_action(self, sol: Solution, total_t: float) -> FloatArray:
+        """The solution as the env's normalized action (frame f: start at 0, yaw 0)."""
+        x = sol.x
+        duration = float(x[NUM_FREE]) if self.cfg.variant == "parm_star" else total_t
+        action = np.empty(ACTION_DIM)
+        action[:15] = x[:15] / POS_SCALE
+        action[15:21] = x[15:21] / YAW_SCALE
+        action[21] = action_from_duration(duration)
+        return action  # callers accept it within [-1, 1] up to the solver's round-off
+

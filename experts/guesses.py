@@ -1,0 +1,95 @@
+"""Initial guesses for the experts: position paths, a yaw that looks at the obstacles, and
+PARM's fixed total time and separating planes.
+
+Position guesses (frame f, start at the origin): the straight line to the goal, then detours that
+bulge sideways (left, right) and vertically (up, down) by ``detour`` metres in the middle, then a
+wider sideways pair. The yaw guess turns toward the nearest obstacle's predicted position at
+mid-horizon (toward the goal when there is none).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from primer_env.core.bspline import BSpline, bezier_matrices
+from primer_env.core.trajectory import NUM_SEG, POS_DEGREE, T_MAX, T_MIN, FlatState, start_ctrl
+from primer_env.observation import HORIZON
+
+FloatArray = NDArray[np.float64]
+_BULGE = np.array([0.35, 0.8, 1.0, 0.8, 0.0])  # q3..q7: the detour's profile, zero at the goal
+
+
+def min_time(distance: float, v_max: float, a_max: float) -> float:
+    """Rest-to-rest minimum time of a double integrator over ``distance`` (bang-coast-bang)."""
+    if distance <= v_max**2 / a_max:
+        return 2.0 * float(np.sqrt(distance / a_max))
+    return distance / v_max + v_max / a_max
+
+
+def total_time_guess(goal: FloatArray, v_max: float, a_max: float, factor: float) -> float:
+    """``factor`` x the double-integrator minimum time to the goal, within [T_MIN, T_MAX]."""
+    per_axis = max(min_time(abs(float(g)), v_max, a_max) for g in goal)  # per-axis limits
+    return float(np.clip(factor * per_axis, T_MIN, T_MAX))
+
+
+def position_guesses(goal: FloatArray, count: int, detour: float = 1.5) -> list[FloatArray]:
+    """``count`` distinct guesses of the free points ``q3..q7`` (each ``(5, 3)``)."""
+    base = np.linspace(0.2, 1.0, 5)[:, None] * goal[None, :]
+    heading = goal[:2] / max(float(np.linalg.norm(goal[:2])), 1e-6)
+    side = np.array([-heading[1], heading[0], 0.0])
+    up = np.array([0.0, 0.0, 1.0])
+    offsets = [np.zeros(3), side, -side, up, -up, 2.0 * side, -2.0 * side, side + up, -side - up]
+    if count > len(offsets):
+        raise ValueError(f"at most {len(offsets)} distinct guesses, asked for {count}")
+    return [base + _BULGE[:, None] * (detour * off)[None, :] for off in offsets[:count]]
+
+
+def yaw_guess(obstacle_ctrl: FloatArray, goal: FloatArray) -> float:
+    """A heading (rad, frame f) toward the nearest obstacle at mid-horizon, else the goal."""
+    if len(obstacle_ctrl):
+        mid = np.array([BSpline(c, POS_DEGREE, HORIZON)(HORIZON / 2.0)[0] for c in obstacle_ctrl])
+        target = mid[np.argmin(np.linalg.norm(mid, axis=1))]
+    else:
+        target = goal
+    return float(np.arctan2(target[1], target[0])) if np.linalg.norm(target[:2]) > 1e-6 else 0.0
+
+
+def guess_ctrl(start: FlatState, free: FloatArray, total_time: float) -> FloatArray:
+    """All 10 position control points of a guess."""
+    q_start, _ = start_ctrl(start, total_time)
+    return np.vstack([q_start, free, free[-1], free[-1]])
+
+
+def separating_planes(
+    ctrl: FloatArray, total_time: float, slot_ctrl: FloatArray, half: FloatArray, speed: FloatArray,
+    samples: int,
+) -> FloatArray:
+    """One plane ``(n, d)`` per (slot, segment) with ``n.x + d <= -1`` on the guess's segment
+    and ``n.w + d >= 1`` on the slot's inflated box where the two are separable along the line
+    between their centres; elsewhere the plane through the box's near face (PARM then has to push
+    the trajectory out). Shape ``(slots * NUM_SEG * 4,)``.
+    """
+    bez = np.einsum("jab,jbd->jad", bezier_matrices(POS_DEGREE, NUM_SEG, 1)[:, 0],
+                    np.stack([ctrl[j : j + 4] for j in range(NUM_SEG)]))  # (7, 4, 3)
+    h = total_time / NUM_SEG
+    corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+    planes = np.zeros((len(slot_ctrl), NUM_SEG, 4))
+    for o, c in enumerate(slot_ctrl):
+        spline = BSpline(c, POS_DEGREE, HORIZON)
+        grow = half[o] + speed[o] * (h / samples / 2.0)
+        for j in range(NUM_SEG):
+            times = total_time * (j + (np.arange(samples) + 0.5) / samples) / NUM_SEG
+            verts = (spline(times)[:, None, :] + corners[None] * grow).reshape(-1, 3)
+            traj = bez[j]
+            n_hat = verts.mean(axis=0) - traj.mean(axis=0)
+            n_hat /= max(float(np.linalg.norm(n_hat)), 1e-9)
+            p_traj, p_obst = float((traj @ n_hat).max()), float((verts @ n_hat).min())
+            gap = p_obst - p_traj
+            if gap > 1e-3:
+                scale, mid = 2.0 / gap, 0.5 * (p_traj + p_obst)
+            else:
+                scale, mid = 2.0 / 0.05, p_obst - 0.025
+            planes[o, j, :3] = n_hat * scale
+            planes[o, j, 3] = -mid * scale
+    return planes.ravel()

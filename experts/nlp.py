@@ -1,0 +1,293 @@
+"""The PARM / PARM* nonlinear program, built once per problem shape with CasADi and solved by IPOPT.
+
+Decision variables, in frame f (start at the origin, yaw 0): the free position control points
+``q3..q7`` and yaw control points ``y2..y7`` of the trajectory of ``primer_env.core.trajectory``
+(continuity with the start state and rest at the end are eliminated: ``q0..q2``, ``y0, y1`` follow
+from the state and ``T``, and ``q8 = q9 = q7``, ``y8 = y7``). PARM* also optimizes the total time
+``T`` and one separating plane ``(n, d)`` per (obstacle or agent slot, segment); PARM takes both as
+parameters.
+
+Cost (DESIGN section 9): ``c_jerk int |j|^2 + c_yaw int yaw''^2 + c_final |p(T) - G|^2 + c_time T
++ c_fov sum_i int f_i^3`` with ``f_i = cos(fov_x / 2) - cos(angle between the camera axis and obstacle
+i)``, summed over every obstacle slot, by Simpson's rule. The camera axis follows from the
+acceleration and the yaw (thrust along ``a + g e_z``, the Hopf-fibration heading of
+``primer_env.core.camera``).
+
+Constraints: velocity, acceleration, jerk and yaw-rate limits on the Bernstein (Bezier) points of
+each segment's derivatives (their convex hull contains the derivative); since frame f is rotated
+by the drone's yaw, which the observation does not carry, the per-axis world limits are kept by
+bounding the horizontal norm and the vertical component (conservative by up to sqrt 2 on the
+diagonals, exact along the axes); control points
+within the planning radius, ``T <= 6 s``, and for every slot and segment: the segment's Bernstein
+points on one side of its plane (``n.x + d <= -1``) and, for PARM*, the slot's inflated box on the
+other (``n.w + d >= 1``) at ``obstacle_samples`` times inside the segment, each box grown by the
+slot's motion over its share of the segment. Each plane constrains its own slot only.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from itertools import product
+
+import casadi as ca
+import numpy as np
+from numpy.typing import NDArray
+
+from primer_env.core.bspline import segment_matrices
+from primer_env.core.camera import GRAVITY
+from primer_env.core.trajectory import (
+    NUM_SEG,
+    POS_DEGREE,
+    T_MAX,
+    T_MIN,
+    YAW_DEGREE,
+    start_inverse,
+)
+from primer_env.observation import HORIZON
+
+from experts.config import ExpertConfig
+
+FloatArray = NDArray[np.float64]
+NUM_FREE = 15 + 6  # q3..q7 and y2..y7
+PLANE_DIM = 4
+# IPOPT return statuses -> label statuses.
+_STATUS = {
+    "Solve_Succeeded": "optimal",
+    "Solved_To_Acceptable_Level": "feasible",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Maximum_CpuTime_Exceeded": "timeout",
+    "Maximum_WallTime_Exceeded": "timeout",
+}
+_CORNERS = np.array(list(product((-1.0, 1.0), repeat=3)))
+
+
+@dataclass(frozen=True)
+class Solution:
+    """One IPOPT run: the decision vector, its cost, the label status and the solver's word."""
+
+    x: FloatArray
+    cost: float
+    status: str
+    return_status: str
+    iterations: int
+    seconds: float
+
+
+def _spline_at(ctrl: ca.SX, t: ca.SX) -> ca.SX:
+    """Position (3,) of a cubic clamped B-spline over [0, HORIZON] with control points (10, 3)."""
+    mats = segment_matrices(POS_DEGREE, NUM_SEG)
+    s = ca.fmin(ca.fmax(t, 0.0), HORIZON) * (NUM_SEG / HORIZON)
+    value = None
+    for j in reversed(range(NUM_SEG)):
+        coeffs = ca.mtimes(ca.DM(mats[j]), ctrl[j : j + 4, :])  # (4, 3) power coefficients
+        u = s - j
+        poly = coeffs[0, :] + u * (coeffs[1, :] + u * (coeffs[2, :] + u * coeffs[3, :]))
+        value = poly if value is None else ca.if_else(s < j + 1, poly, value)
+    return value.T
+
+
+def _camera_axis(acc: ca.SX, yaw: ca.SX) -> ca.SX:
+    """Body x axis from the acceleration (3,) and yaw, as in ``primer_env.core.camera``."""
+    xi = acc + ca.DM([0.0, 0.0, GRAVITY])
+    zb = xi / ca.norm_2(xi)
+    w = ca.vertcat(zb[0], zb[1], 0.0) / (1.0 + zb[2]) + ca.DM([0.0, 0.0, 1.0])
+    cy, sy = ca.cos(yaw), ca.sin(yaw)
+    return ca.vertcat(cy, sy, 0.0) - (zb[0] * cy + zb[1] * sy) * w
+
+
+class TrajectoryNLP:
+    """The NLP for one variant and slot count, compiled once and reused for every solve.
+
+    Args:
+        cfg: the expert settings.
+        num_obstacles: obstacle slots (they enter the FOV cost and get planes).
+        num_agents: other-drone slots (planes only).
+    """
+
+    def __init__(self, cfg: ExpertConfig, num_obstacles: int, num_agents: int) -> None:
+        self.cfg = cfg
+        self.num_obstacles = num_obstacles
+        self.num_agents = num_agents
+        self.slots = num_obstacles + num_agents
+        self.star = cfg.variant == "parm_star"
+        started = time.perf_counter()
+        self._build()
+        self.build_seconds = time.perf_counter() - started
+
+    # -- problem ---------------------------------------------------------------------------
+    def _build(self) -> None:
+        cfg, lim, w = self.cfg, self.cfg.limits, self.cfg.weights
+        slots = self.slots
+        n_planes = slots * NUM_SEG * PLANE_DIM
+        # Parameters: start state, goal, per slot its predicted centre (10 x 3), inflated
+        # half-extent (3) and per-axis speed bound (3); PARM: T and the planes.
+        v0, a0, yd0, goal = ca.SX.sym("v0", 3), ca.SX.sym("a0", 3), ca.SX.sym("yd0"), ca.SX.sym("goal", 3)
+        slot_ctrl = [ca.SX.sym(f"ctrl{i}", 10, 3) for i in range(slots)]
+        half = ca.SX.sym("half", slots, 3)
+        speed = ca.SX.sym("speed", slots, 3)
+        params = [v0, a0, yd0, goal, *[ca.vec(c) for c in slot_ctrl], ca.vec(half), ca.vec(speed)]
+        free = ca.SX.sym("free", NUM_FREE)
+        if self.star:
+            total_t, planes = ca.SX.sym("T"), ca.SX.sym("planes", n_planes)
+            x = ca.vertcat(free, total_t, planes)
+        else:
+            total_t, planes = ca.SX.sym("T"), ca.SX.sym("planes", n_planes)
+            params += [total_t, planes]
+            x = free
+        p = ca.vertcat(*params)
+        self._param_sizes = [int(s.numel()) for s in params]
+
+        h = total_t / NUM_SEG
+        # Control points; q0..q2 and y0, y1 from the start state (p0 = 0, yaw0 = 0).
+        start = ca.DM(start_inverse(POS_DEGREE, 2))
+        rhs = ca.horzcat(ca.DM.zeros(3), v0 * total_t, a0 * total_t**2).T  # (3, 3)
+        q_start = ca.mtimes(start, rhs)
+        q = [q_start[i, :].T for i in range(3)] + [free[3 * i : 3 * i + 3] for i in range(5)]
+        q += [q[-1], q[-1]]
+        y_start = ca.mtimes(ca.DM(start_inverse(YAW_DEGREE, 1)), ca.vertcat(0.0, yd0 * total_t))
+        y = [y_start[0], y_start[1]] + [free[15 + i] for i in range(6)]
+        y += [y[-1]]
+        mpos, myaw = segment_matrices(POS_DEGREE, NUM_SEG), segment_matrices(YAW_DEGREE, NUM_SEG)
+        pc = [[sum(mpos[j, k, m] * q[j + m] for m in range(4)) for k in range(4)] for j in range(NUM_SEG)]
+        yc = [[sum(myaw[j, k, m] * y[j + m] for m in range(3)) for k in range(3)] for j in range(NUM_SEG)]
+
+        g, lbg, ubg = [], [], []
+
+        def bound(expr: ca.SX, limit: ca.SX) -> None:  # -limit <= expr <= limit, per entry
+            g.extend([expr - limit, -expr - limit])
+            lbg.extend([-np.inf] * (2 * expr.numel()))
+            ubg.extend([0.0] * (2 * expr.numel()))
+
+        def bound_axes(vec: ca.SX, limit: ca.SX) -> None:
+            # Frame f is rotated by the drone's (unobserved) yaw, so a per-axis world limit is
+            # kept by bounding the horizontal norm (a disc, convex: its Bernstein points suffice)
+            # and the vertical component.
+            g.append(vec[0] ** 2 + vec[1] ** 2 - limit**2)
+            lbg.append(-np.inf)
+            ubg.append(0.0)
+            bound(vec[2], limit)
+
+        # Dynamic limits on the Bernstein points of each segment's derivatives (u-units).
+        for j in range(NUM_SEG):
+            c = pc[j]
+            d1 = [c[1], 2 * c[2], 3 * c[3]]  # velocity polynomial * h
+            for b in (d1[0], d1[0] + d1[1] / 2, d1[0] + d1[1] + d1[2]):
+                bound_axes(b, lim.v * h)
+            for b in (2 * c[2], 2 * c[2] + 6 * c[3]):
+                bound_axes(b, lim.a * h**2)
+            bound_axes(6 * c[3], lim.j * h**3)
+            for b in (yc[j][1], yc[j][1] + 2 * yc[j][2]):
+                bound(b, lim.yaw_rate * h)
+        for i in range(3, 8):  # the free points (the rest follow the start) in the sphere
+            g.append(ca.sumsqr(q[i]))
+            lbg.append(-np.inf)
+            ubg.append(cfg.planning_radius**2)
+
+        # Separating planes.
+        for o, j in product(range(slots), range(NUM_SEG)):
+            k = (o * NUM_SEG + j) * PLANE_DIM
+            n, d = planes[k : k + 3], planes[k + 3]
+            c = pc[j]
+            for b in (c[0], c[0] + c[1] / 3, c[0] + (2 * c[1] + c[2]) / 3, c[0] + c[1] + c[2] + c[3]):
+                g.append(ca.dot(n, b) + d)
+                lbg.append(-np.inf)
+                ubg.append(-1.0)
+            if self.star:  # PARM: planes are data, the obstacle side holds by construction
+                samples = cfg.obstacle_samples
+                grow = half[o, :].T + speed[o, :].T * (h / samples / 2.0)
+                for s in range(samples):
+                    centre = _spline_at(slot_ctrl[o], total_t * (j + (s + 0.5) / samples) / NUM_SEG)
+                    for corner in _CORNERS:
+                        g.append(ca.dot(n, centre + ca.DM(corner) * grow) + d)
+                        lbg.append(1.0)
+                        ubg.append(np.inf)
+
+        # Cost.
+        jerk = sum(36.0 * ca.sumsqr(pc[j][3]) for j in range(NUM_SEG)) / h**5
+        yaw_acc = sum(4.0 * yc[j][2] ** 2 for j in range(NUM_SEG)) / h**3
+        final = ca.sumsqr(q[-1] - goal)
+        fov = 0.0
+        if self.num_obstacles:
+            m = cfg.fov_samples
+            simpson = np.ones(m)
+            simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+            cos_half = float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0))
+            for kk in range(m):
+                tau = kk / (m - 1)
+                j = min(int(tau * NUM_SEG), NUM_SEG - 1)
+                u = tau * NUM_SEG - j
+                c = pc[j]
+                pos = c[0] + u * (c[1] + u * (c[2] + u * c[3]))
+                acc = (2 * c[2] + 6 * c[3] * u) / h**2
+                yaw = yc[j][0] + u * (yc[j][1] + u * yc[j][2])
+                axis = _camera_axis(acc, yaw)
+                for o in range(self.num_obstacles):
+                    rel = _spline_at(slot_ctrl[o], tau * total_t) - pos
+                    f = cos_half - ca.dot(axis, rel) / ca.sqrt(ca.sumsqr(rel) + 1e-9)
+                    fov += simpson[kk] * f**3
+            fov *= total_t / (m - 1) / 3.0
+        cost = w.jerk * jerk + w.yaw * yaw_acc + w.final * final + w.time * total_t + w.fov * fov
+
+        self.lbg, self.ubg = np.array(lbg), np.array(ubg)
+        self.num_x = int(x.numel())
+        self.lbx = np.full(self.num_x, -np.inf)
+        self.ubx = np.full(self.num_x, np.inf)
+        if self.star:
+            self.lbx[NUM_FREE], self.ubx[NUM_FREE] = T_MIN, T_MAX
+        opts = {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": cfg.max_iter,
+            "ipopt.max_cpu_time": cfg.max_cpu_time,
+            "ipopt.tol": cfg.tol,
+            "ipopt.acceptable_tol": 1e-4,
+            "ipopt.mu_strategy": "adaptive",
+            "error_on_fail": False,
+        }
+        self.solver = ca.nlpsol(cfg.variant, "ipopt", {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
+        self.num_g = len(lbg)
+        # Evaluators of the cost terms (tests and the FOV comparison use them).
+        self.cost_terms = ca.Function("terms", [x, p], [jerk, yaw_acc, final, total_t, fov])
+
+    # -- data ------------------------------------------------------------------------------
+    def pack_params(
+        self,
+        v0: FloatArray,
+        a0: FloatArray,
+        yaw_rate0: float,
+        goal: FloatArray,
+        slot_ctrl: FloatArray,
+        half: FloatArray,
+        speed: FloatArray,
+        total_time: float | None = None,
+        planes: FloatArray | None = None,
+    ) -> FloatArray:
+        """The parameter vector, in the order the NLP was built with."""
+        parts = [np.ravel(v0), np.ravel(a0), [yaw_rate0], np.ravel(goal)]
+        parts += [np.ravel(c, order="F") for c in slot_ctrl]  # CasADi vec() is column-major
+        parts += [np.ravel(half, order="F"), np.ravel(speed, order="F")]
+        if not self.star:
+            if total_time is None or planes is None:
+                raise ValueError("PARM needs total_time and planes as data")
+            parts += [[total_time], np.ravel(planes)]
+        out = np.concatenate([np.asarray(part, float).ravel() for part in parts])
+        if out.size != sum(self._param_sizes):
+            raise ValueError(f"parameter vector has {out.size} entries, the NLP expects {sum(self._param_sizes)}")
+        return out
+
+    def solve(self, x0: FloatArray, params: FloatArray) -> Solution:
+        started = time.perf_counter()
+        out = self.solver(x0=x0, p=params, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+        seconds = time.perf_counter() - started
+        stats = self.solver.stats()
+        ret = stats.get("return_status", "unknown")
+        x = np.asarray(out["x"]).ravel()
+        cost = float(out["f"])
+        status = _STATUS.get(ret, "infeasible" if "Infeasible" in ret else "error")
+        if ret == "Maximum_Iterations_Exceeded":
+            status = "timeout"
+        if not (np.all(np.isfinite(x)) and np.isfinite(cost)):
+            status = "error"
+        return Solution(x, cost, status, ret, int(stats.get("iter_count", -1)), seconds)

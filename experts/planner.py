@@ -1,0 +1,35 @@
+"""An expert as a planner in the environment: observation in, action out, compute time reported."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from experts.expert import Expert, Label
+
+
+class ExpertPlanner:
+    """Drives decision-due drones with an :class:`Expert`.
+
+    ``actions(env, obs, infos)`` solves every decision-due drone's observation, reports each solve's
+    wall-clock time to the env (used as the plan's latency in ``latency_mode="measured"``) and
+    returns the best trajectory of each successful label. A drone whose label failed gets no
+    action and keeps flying its committed plan (then hovers).
+    """
+
+    def __init__(self, expert: Expert) -> None:
+        self.expert = expert
+        self.last_labels: dict[str, Label] = {}
+
+    def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
+        out = {}
+        for agent in env.agents:
+            if not infos[agent]["decision_due"]:
+                continue
+            label = self.expert.solve(obs[agent])
+            self.last_labels[agent] = label
+            env.unwrapped.set_compute_time(agent, label.solve_time)
+            if label.ok:
+                out[agent] = label.actions[0]
+        return out

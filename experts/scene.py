@@ -1,0 +1,84 @@
+"""What an expert plans from: one drone's observation decoded into frame f.
+
+The observation (``primer_env.observation``) is relative: frame f has its origin at the drone's
+position at the replanning point A and is rotated by its yaw there, so the start is ``p0 = 0``,
+``yaw0 = 0``; velocity, acceleration, yaw rate and goal are read from ``own``; every filled
+obstacle / agent slot gives the 10 control points of its predicted centre over the next 6 s and
+its box size.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from primer_env.core.trajectory import (
+    ACC_SCALE,
+    GOAL_SCALE,
+    VEL_SCALE,
+    YAW_RATE_SCALE,
+    FlatState,
+)
+from primer_env.observation import OWN_DIM, SLOT_DIM, decode_ctrl
+
+FloatArray = NDArray[np.float64]
+OBS_KEYS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A planning problem in frame f.
+
+    Attributes:
+        start: the flat state at A (position 0, yaw 0).
+        goal: the goal in frame f, clipped to the planning radius.
+        obstacle_ctrl / obstacle_size: ``(k, 10, 3)`` predicted centres (B-spline over 6 s) and
+            ``(k, 3)`` box sizes of the known obstacles.
+        agent_ctrl / agent_size: the same for the other drones.
+    """
+
+    start: FlatState
+    goal: FloatArray
+    obstacle_ctrl: FloatArray
+    obstacle_size: FloatArray
+    agent_ctrl: FloatArray
+    agent_size: FloatArray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.obstacle_ctrl), len(self.agent_ctrl)
+
+
+def scene_from_observation(obs: dict) -> Scene:
+    """Decode one drone's observation; raises ``ValueError`` naming what is wrong."""
+    if not isinstance(obs, dict):
+        raise ValueError(f"observation must be a dict with keys {OBS_KEYS}, got {type(obs).__name__}")
+    missing = [k for k in OBS_KEYS if k not in obs]
+    if missing:
+        raise ValueError(f"observation lacks {missing}; expected keys {OBS_KEYS}")
+    arrays = {k: np.asarray(obs[k], dtype=float) for k in OBS_KEYS}
+    if arrays["own"].shape != (OWN_DIM,):
+        raise ValueError(f"observation['own'] must have shape ({OWN_DIM},), got {arrays['own'].shape}")
+    for group in ("obstacles", "agents"):
+        slots, mask = arrays[group], arrays[f"{group}_mask"]
+        if slots.ndim != 2 or slots.shape[1] != SLOT_DIM or mask.shape != (len(slots),):
+            raise ValueError(
+                f"observation['{group}'] must be (slots, {SLOT_DIM}) with a (slots,) mask, "
+                f"got {slots.shape} and {mask.shape}"
+            )
+    for key, arr in arrays.items():
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"observation['{key}'] has non-finite values")
+    own = arrays["own"]
+    start = FlatState(
+        np.zeros(3), own[0:3] * VEL_SCALE, own[3:6] * ACC_SCALE, 0.0, float(own[6] * YAW_RATE_SCALE)
+    )
+    decoded = {}
+    for group in ("obstacles", "agents"):
+        rows = [decode_ctrl(s) for s, m in zip(arrays[group], arrays[f"{group}_mask"], strict=True) if m > 0.5]
+        ctrl = np.array([r[0] for r in rows]).reshape(-1, 10, 3)
+        size = np.array([r[1] for r in rows]).reshape(-1, 3)
+        decoded[group] = (ctrl, size)
+    return Scene(start, own[7:10] * GOAL_SCALE, *decoded["obstacles"], *decoded["agents"])
