@@ -21,6 +21,7 @@ class ExpertConfig:
             optimized).
         num_trajs: how many distinct solutions a label holds (the paper's "# trajs": 1 or 6); as
             many initial guesses are solved.
+        extra_guesses: further guesses tried (in rank order) when some of those fail.
         weights: the cost weights (jerk, yaw, fov, final, time).
         limits: per-axis v, a, j and yaw-rate limits.
         planning_radius: control points stay within this distance of the start (m).
@@ -38,6 +39,7 @@ class ExpertConfig:
 
     variant: str = "parm_star"
     num_trajs: int = 1
+    extra_guesses: int = 2
     weights: CostWeights = field(default_factory=CostWeights)
     limits: DynamicLimits = field(default_factory=DynamicLimits)
     planning_radius: float = 10.0
@@ -64,11 +66,15 @@ class ExpertConfig:
         if not (np.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"margin must be a finite number >= 0 m, got {self.margin!r}")
         if self.time_factor < 1.0:
-            raise ValueError(f"time_factor must be >= 1 (a multiple of the minimum time), got {self.time_factor}")
+            raise ValueError(
+                f"time_factor must be >= 1 (a multiple of the minimum time), got {self.time_factor}"
+            )
         if not 0.0 < self.fov_x_deg < 180.0:
             raise ValueError(f"fov_x_deg must be in (0, 180) degrees, got {self.fov_x_deg}")
         if self.fov_samples < 3 or self.fov_samples % 2 == 0:
             raise ValueError(f"fov_samples must be odd and >= 3 (Simpson's rule), got {self.fov_samples}")
+        if not isinstance(self.extra_guesses, int) or self.extra_guesses < 0:
+            raise ValueError(f"extra_guesses must be an integer >= 0, got {self.extra_guesses!r}")
         if self.obstacle_samples < 1 or self.max_iter < 1:
             raise ValueError("obstacle_samples and max_iter must be >= 1")
 

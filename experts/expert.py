@@ -8,6 +8,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from experts.config import ExpertConfig
+from experts.guesses import (
+    MAX_GUESSES,
+    guess_ctrl,
+    position_guesses,
+    separating_planes,
+    total_time_guess,
+    yaw_guess,
+)
+from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
+from experts.scene import Scene, scene_from_observation
 from primer_env.core.bspline import BSpline
 from primer_env.core.trajectory import (
     ACTION_DIM,
@@ -17,17 +28,6 @@ from primer_env.core.trajectory import (
     action_from_duration,
 )
 from primer_env.observation import HORIZON
-
-from experts.config import ExpertConfig
-from experts.guesses import (
-    guess_ctrl,
-    position_guesses,
-    separating_planes,
-    total_time_guess,
-    yaw_guess,
-)
-from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
-from experts.scene import Scene, scene_from_observation
 
 FloatArray = NDArray[np.float64]
 STATUSES = ("optimal", "feasible", "infeasible", "timeout", "error")
@@ -102,7 +102,9 @@ class Expert:
         size = np.concatenate([scene.obstacle_size, scene.agent_size]).reshape(-1, 3)
         half = size / 2.0 + cfg.drone_size / 2.0 + cfg.margin
         # Per-axis speed bound of each prediction: its derivative's control points bound it.
-        speed = np.array([np.abs(BSpline(c, POS_DEGREE, HORIZON).derivative().ctrl).max(axis=0) for c in ctrl])
+        speed = np.array(
+            [np.abs(BSpline(c, POS_DEGREE, HORIZON).derivative().ctrl).max(axis=0) for c in ctrl]
+        )
         return ctrl, half, speed.reshape(-1, 3)
 
     def _solve_scene(self, scene: Scene, started: float) -> Label:
@@ -111,19 +113,40 @@ class Expert:
         ctrl, half, speed = self.slot_data(scene)
         total_t = total_time_guess(scene.goal, cfg.limits.v, cfg.limits.a, cfg.time_factor)
         yaw = yaw_guess(scene.obstacle_ctrl, scene.goal)
-        found: list[tuple[float, FloatArray]] = []
+        # Rank every candidate path by how clear of the slots it is (the role of the original's
+        # graph search), shortest first among equals, and solve the best num_trajs of them.
+        candidates = []
+        for free in position_guesses(scene.goal, MAX_GUESSES, total_t, cfg.limits.v):
+            planes, blocked = separating_planes(
+                guess_ctrl(scene.start, free, total_t), total_t, ctrl, half, speed, cfg.obstacle_samples
+            )
+            length = float(np.sum(np.linalg.norm(np.diff(np.vstack([np.zeros(3), free]), axis=0), axis=1)))
+            candidates.append((blocked, length, free, planes))
+        candidates.sort(key=lambda c: (c[0], c[1]))
+        found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
-        for free in position_guesses(scene.goal, cfg.num_trajs):
-            planes = separating_planes(guess_ctrl(scene.start, free, total_t), total_t, ctrl, half, speed,
-                                       cfg.obstacle_samples)
+        # Solve in rank order until num_trajs solutions, trying a few more guesses when some fail.
+        for tried, (_, _, free, planes) in enumerate(candidates):
+            if len(found) >= cfg.num_trajs or tried >= cfg.num_trajs + cfg.extra_guesses:
+                break
             x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
             if nlp.star:
                 x0 = np.concatenate([x0, [total_t], planes])
-                params = nlp.pack_params(scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal,
-                                         ctrl, half, speed)
+                params = nlp.pack_params(
+                    scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed
+                )
             else:
-                params = nlp.pack_params(scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal,
-                                         ctrl, half, speed, total_t, planes)
+                params = nlp.pack_params(
+                    scene.start.v,
+                    scene.start.a,
+                    scene.start.yaw_rate,
+                    scene.goal,
+                    ctrl,
+                    half,
+                    speed,
+                    total_t,
+                    planes,
+                )
             sol = nlp.solve(x0, params)
             statuses.append(sol.status)
             messages.append(sol.return_status)
@@ -161,4 +184,3 @@ class Expert:
         action[15:21] = x[15:21] / YAW_SCALE
         action[21] = action_from_duration(duration)
         return action  # callers accept it within [-1, 1] up to the solver's round-off
-

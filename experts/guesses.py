@@ -33,16 +33,42 @@ def total_time_guess(goal: FloatArray, v_max: float, a_max: float, factor: float
     return float(np.clip(factor * per_axis, T_MIN, T_MAX))
 
 
-def position_guesses(goal: FloatArray, count: int, detour: float = 1.5) -> list[FloatArray]:
-    """``count`` distinct guesses of the free points ``q3..q7`` (each ``(5, 3)``)."""
-    base = np.linspace(0.2, 1.0, 5)[:, None] * goal[None, :]
-    heading = goal[:2] / max(float(np.linalg.norm(goal[:2])), 1e-6)
+MAX_GUESSES = 9
+# Where the free control points q3..q6 sit along the curve (their Greville abscissae, as a
+# fraction of T); q7 = q8 = q9 is the end point.
+_GREVILLE = np.array([2.0, 3.0, 4.0, 5.0]) / NUM_SEG
+_PEAK_SPEED = 1.875  # max of the quintic rest-to-rest profile's speed, in units of distance / T
+
+
+def _profile(tau: FloatArray) -> FloatArray:
+    """Quintic rest-to-rest progress 10 t^3 - 15 t^4 + 6 t^5 (zero velocity and acceleration at
+    both ends)."""
+    return tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+
+
+def position_guesses(
+    goal: FloatArray, count: int, total_time: float, v_max: float, detour: float = 1.5
+) -> list[FloatArray]:
+    """``count`` (at most :data:`MAX_GUESSES`) distinct guesses of the free points ``q3..q7``.
+
+    Each follows a smooth rest-to-rest profile that respects ``v_max`` over ``total_time``, so it
+    heads toward the goal but stops short when the goal is farther than that allows (a plan
+    only has to make progress; the next one continues). Detours bulge sideways or vertically.
+    """
+    dist = float(np.linalg.norm(goal))
+    reach = min(dist, 0.8 * v_max * total_time / _PEAK_SPEED)
+    end = goal * (reach / dist) if dist > 1e-9 else np.zeros(3)
+    heading = end[:2] / max(float(np.linalg.norm(end[:2])), 1e-6)
     side = np.array([-heading[1], heading[0], 0.0])
     up = np.array([0.0, 0.0, 1.0])
     offsets = [np.zeros(3), side, -side, up, -up, 2.0 * side, -2.0 * side, side + up, -side - up]
     if count > len(offsets):
         raise ValueError(f"at most {len(offsets)} distinct guesses, asked for {count}")
-    return [base + _BULGE[:, None] * (detour * off)[None, :] for off in offsets[:count]]
+    tau = np.append(_GREVILLE, 1.0)
+    progress = _profile(tau)[:, None] * end[None, :]
+    bulge = (np.sin(np.pi * _profile(tau)) * min(1.0, detour))[:, None]
+    scale = min(detour, max(reach, 0.5))  # detours no wider than the path is long
+    return [progress + bulge * (scale * off)[None, :] for off in offsets[:count]]
 
 
 def yaw_guess(obstacle_ctrl: FloatArray, goal: FloatArray) -> float:
@@ -62,26 +88,39 @@ def guess_ctrl(start: FlatState, free: FloatArray, total_time: float) -> FloatAr
 
 
 def separating_planes(
-    ctrl: FloatArray, total_time: float, slot_ctrl: FloatArray, half: FloatArray, speed: FloatArray,
+    ctrl: FloatArray,
+    total_time: float,
+    slot_ctrl: FloatArray,
+    half: FloatArray,
+    speed: FloatArray,
     samples: int,
-) -> FloatArray:
+) -> tuple[FloatArray, int]:
     """One plane ``(n, d)`` per (slot, segment) with ``n.x + d <= -1`` on the guess's segment
     and ``n.w + d >= 1`` on the slot's inflated box where the two are separable along the line
     between their centres; elsewhere the plane through the box's near face (PARM then has to push
-    the trajectory out). Shape ``(slots * NUM_SEG * 4,)``.
+    the trajectory out); the last plane of each slot is for the hover at the end point from
+    ``total_time`` to the horizon. Returns the planes ``(slots * (NUM_SEG + 1) * 4,)`` and how many
+    (slot, piece) pairs of the guess were not separable (its collisions, roughly).
     """
-    bez = np.einsum("jab,jbd->jad", bezier_matrices(POS_DEGREE, NUM_SEG, 1)[:, 0],
-                    np.stack([ctrl[j : j + 4] for j in range(NUM_SEG)]))  # (7, 4, 3)
+    bez = np.einsum(
+        "jab,jbd->jad",
+        bezier_matrices(POS_DEGREE, NUM_SEG, 1)[:, 0],
+        np.stack([ctrl[j : j + 4] for j in range(NUM_SEG)]),
+    )  # (7, 4, 3)
     h = total_time / NUM_SEG
     corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    planes = np.zeros((len(slot_ctrl), NUM_SEG, 4))
+    planes = np.zeros((len(slot_ctrl), NUM_SEG + 1, 4))
+    blocked = 0
     for o, c in enumerate(slot_ctrl):
         spline = BSpline(c, POS_DEGREE, HORIZON)
-        grow = half[o] + speed[o] * (h / samples / 2.0)
-        for j in range(NUM_SEG):
-            times = total_time * (j + (np.arange(samples) + 0.5) / samples) / NUM_SEG
+        for j in range(NUM_SEG + 1):
+            if j < NUM_SEG:  # a segment, then the hover at the end point until the horizon
+                t0, span, traj = total_time * j / NUM_SEG, h, bez[j]
+            else:
+                t0, span, traj = total_time, HORIZON - total_time, ctrl[-1:]
+            times = t0 + span * (np.arange(samples) + 0.5) / samples
+            grow = half[o] + speed[o] * (span / samples / 2.0)
             verts = (spline(times)[:, None, :] + corners[None] * grow).reshape(-1, 3)
-            traj = bez[j]
             n_hat = verts.mean(axis=0) - traj.mean(axis=0)
             n_hat /= max(float(np.linalg.norm(n_hat)), 1e-9)
             p_traj, p_obst = float((traj @ n_hat).max()), float((verts @ n_hat).min())
@@ -90,6 +129,7 @@ def separating_planes(
                 scale, mid = 2.0 / gap, 0.5 * (p_traj + p_obst)
             else:
                 scale, mid = 2.0 / 0.05, p_obst - 0.025
+                blocked += 1
             planes[o, j, :3] = n_hat * scale
             planes[o, j, 3] = -mid * scale
-    return planes.ravel()
+    return planes.ravel(), blocked

@@ -21,7 +21,9 @@ diagonals, exact along the axes); control points
 within the planning radius, ``T <= 6 s``, and for every slot and segment: the segment's Bernstein
 points on one side of its plane (``n.x + d <= -1``) and, for PARM*, the slot's inflated box on the
 other (``n.w + d >= 1``) at ``obstacle_samples`` times inside the segment, each box grown by the
-slot's motion over its share of the segment. Each plane constrains its own slot only.
+slot's motion over its share of the segment; one more plane per slot keeps the end point, where
+the trajectory hovers, clear of the slot from ``T`` to the 6 s horizon. Each plane constrains its
+own slot only.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from experts.config import ExpertConfig
 from primer_env.core.bspline import segment_matrices
 from primer_env.core.camera import GRAVITY
 from primer_env.core.trajectory import (
@@ -46,11 +49,10 @@ from primer_env.core.trajectory import (
 )
 from primer_env.observation import HORIZON
 
-from experts.config import ExpertConfig
-
 FloatArray = NDArray[np.float64]
 NUM_FREE = 15 + 6  # q3..q7 and y2..y7
 PLANE_DIM = 4
+PIECES = NUM_SEG + 1  # planes per slot: the segments and the final hover
 # IPOPT return statuses -> label statuses.
 _STATUS = {
     "Solve_Succeeded": "optimal",
@@ -119,7 +121,7 @@ class TrajectoryNLP:
     def _build(self) -> None:
         cfg, lim, w = self.cfg, self.cfg.limits, self.cfg.weights
         slots = self.slots
-        n_planes = slots * NUM_SEG * PLANE_DIM
+        n_planes = slots * PIECES * PLANE_DIM
         # Parameters: start state, goal, per slot its predicted centre (10 x 3), inflated
         # half-extent (3) and per-axis speed bound (3); PARM: T and the planes.
         v0, a0, yd0, goal = ca.SX.sym("v0", 3), ca.SX.sym("a0", 3), ca.SX.sym("yd0"), ca.SX.sym("goal", 3)
@@ -184,20 +186,26 @@ class TrajectoryNLP:
             lbg.append(-np.inf)
             ubg.append(cfg.planning_radius**2)
 
-        # Separating planes.
-        for o, j in product(range(slots), range(NUM_SEG)):
-            k = (o * NUM_SEG + j) * PLANE_DIM
+        # Separating planes: one per (slot, segment), and one per slot for the hover at the end
+        # point from T to the end of the prediction horizon (the env flies it until the next plan).
+        for o, j in product(range(slots), range(PIECES)):
+            k = (o * PIECES + j) * PLANE_DIM
             n, d = planes[k : k + 3], planes[k + 3]
-            c = pc[j]
-            for b in (c[0], c[0] + c[1] / 3, c[0] + (2 * c[1] + c[2]) / 3, c[0] + c[1] + c[2] + c[3]):
+            if j < NUM_SEG:
+                c = pc[j]
+                points = (c[0], c[0] + c[1] / 3, c[0] + (2 * c[1] + c[2]) / 3, c[0] + c[1] + c[2] + c[3])
+            else:
+                points = (q[-1],)
+            for b in points:
                 g.append(ca.dot(n, b) + d)
                 lbg.append(-np.inf)
                 ubg.append(-1.0)
             if self.star:  # PARM: planes are data, the obstacle side holds by construction
                 samples = cfg.obstacle_samples
-                grow = half[o, :].T + speed[o, :].T * (h / samples / 2.0)
+                t0, span = (total_t * j / NUM_SEG, h) if j < NUM_SEG else (total_t, HORIZON - total_t)
+                grow = half[o, :].T + speed[o, :].T * (span / samples / 2.0)
                 for s in range(samples):
-                    centre = _spline_at(slot_ctrl[o], total_t * (j + (s + 0.5) / samples) / NUM_SEG)
+                    centre = _spline_at(slot_ctrl[o], t0 + span * (s + 0.5) / samples)
                     for corner in _CORNERS:
                         g.append(ca.dot(n, centre + ca.DM(corner) * grow) + d)
                         lbg.append(1.0)
@@ -274,7 +282,9 @@ class TrajectoryNLP:
             parts += [[total_time], np.ravel(planes)]
         out = np.concatenate([np.asarray(part, float).ravel() for part in parts])
         if out.size != sum(self._param_sizes):
-            raise ValueError(f"parameter vector has {out.size} entries, the NLP expects {sum(self._param_sizes)}")
+            raise ValueError(
+                f"parameter vector has {out.size} entries, the NLP expects {sum(self._param_sizes)}"
+            )
         return out
 
     def solve(self, x0: FloatArray, params: FloatArray) -> Solution:
@@ -286,8 +296,11 @@ class TrajectoryNLP:
         x = np.asarray(out["x"]).ravel()
         cost = float(out["f"])
         status = _STATUS.get(ret, "infeasible" if "Infeasible" in ret else "error")
-        if ret == "Maximum_Iterations_Exceeded":
-            status = "timeout"
+        if status == "feasible" or ret == "Maximum_Iterations_Exceeded":
+            # Not converged to tolerance: usable only if every constraint holds.
+            gval = np.asarray(out["g"]).ravel()
+            viol = max(np.max(self.lbg - gval, initial=0.0), np.max(gval - self.ubg, initial=0.0))
+            status = "feasible" if viol <= 1e-6 else "infeasible"
         if not (np.all(np.isfinite(x)) and np.isfinite(cost)):
             status = "error"
         return Solution(x, cost, status, ret, int(stats.get("iter_count", -1)), seconds)

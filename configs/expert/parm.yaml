@@ -2,6 +2,7 @@
 # planes (from the initial guess) are fixed.
 variant: parm
 num_trajs: 1            # the paper's "# trajs": 1 or 6
+extra_guesses: 2        # more guesses tried when some fail
 weights:                # panther.yaml's, but time (0.001 there): see CostWeights
   jerk: 0.0
   yaw: 0.01

@@ -1,6 +1,7 @@
 # PARM*: total time and separating planes are decision variables.
 variant: parm_star
 num_trajs: 1            # the paper's "# trajs": 1 or 6
+extra_guesses: 2        # more guesses tried when some fail
 weights:                # panther.yaml's, but time (0.001 there): see CostWeights
   jerk: 0.0
   yaw: 0.01

@@ -1,0 +1,154 @@
+"""PARM / PARM* on seeded random scenes: limits, start state, clearance, FOV term, statuses."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+
+import primer_env
+from experts import Expert, ExpertConfig
+from experts.scene import scene_from_observation
+from primer_env.core.metrics import DynamicLimits
+from primer_env.core.trajectory import NUM_SEG, Trajectory
+
+NUM_SCENES = 30
+LIMITS = DynamicLimits()  # v 2, a 10, j 30, yaw rate 6.28
+REL_TOL = 1e-3
+
+
+@functools.cache
+def expert(variant: str) -> Expert:
+    return Expert(ExpertConfig(variant=variant))
+
+
+@functools.cache
+def scene(seed: int):
+    """A random scene: 1-2 obstacles, 0-2 other drones that have moved a little; drone 0's view."""
+    rng = np.random.default_rng(seed)
+    env = primer_env.parallel_env(
+        scenario="random",
+        num_drones=int(rng.integers(1, 4)),
+        num_obstacles=int(rng.integers(1, 3)),
+        perception="oracle",
+        deconfliction=False,
+        terminate_on_collision=False,
+    )
+    obs, _ = env.reset(seed=seed)
+    for _ in range(int(rng.integers(0, 8))):
+        obs, *_ = env.step({a: rng.uniform(-0.02, 0.02, 22) for a in env.agents})
+    return env, obs["drone_0"]
+
+
+def _world_trajectory(env, action) -> Trajectory:
+    ctx = env.unwrapped.swarm.contexts[0]
+    return Trajectory.from_action(action, ctx.state, ctx.t_a)
+
+
+@functools.cache
+def labels(variant: str) -> dict[int, object]:
+    return {seed: expert(variant).solve(scene(seed)[1]) for seed in range(NUM_SCENES)}
+
+
+@pytest.mark.parametrize("variant", ["parm", "parm_star"])
+def test_optimal_trajectories_respect_limits_start_and_clearance(variant: str) -> None:
+    solved = 0
+    for seed, label in labels(variant).items():
+        env, _ = scene(seed)
+        swarm = env.unwrapped.swarm
+        for (action,) in zip(label.actions if label.status == "optimal" else [], strict=False):
+            solved += 1
+            traj = _world_trajectory(env, action)
+            ctx = swarm.contexts[0]
+            # Start state: p, v, a, yaw, yaw rate of the replanning point.
+            s0 = traj.sample([ctx.t_a])
+            for got, want in ((s0.p[0], ctx.state.p), (s0.v[0], ctx.state.v), (s0.a[0], ctx.state.a)):
+                np.testing.assert_allclose(got, want, atol=1e-9)
+            assert s0.yaw[0] == pytest.approx(ctx.state.yaw) and s0.yaw_rate[0] == pytest.approx(
+                ctx.state.yaw_rate
+            )
+            # Limits, per world axis, at 100+ samples per segment.
+            t = ctx.t_a + np.linspace(0.0, traj.duration, 100 * NUM_SEG + 1)
+            s = traj.sample(t)
+            for values, limit in (
+                (s.v, LIMITS.v),
+                (s.a, LIMITS.a),
+                (s.j, LIMITS.j),
+                (s.yaw_rate, LIMITS.yaw_rate),
+            ):
+                assert np.abs(values).max() <= limit * (1 + REL_TOL), (seed, limit)
+            # Clear of every obstacle's true box inflated by the drone (centre distance per axis),
+            # over the 6 s horizon (the trajectory hovers after its end).
+            th = ctx.t_a + np.linspace(0.0, 6.0, 1201)
+            p = traj.sample(th).p
+            obstacles = swarm.obstacles
+            reach = (obstacles.size + env.unwrapped.config.drone_size) / 2.0
+            gap = np.abs(p[:, None, :] - obstacles.position(th))
+            assert not np.any(np.all(gap < reach[None], axis=-1)), f"seed {seed}: hits an obstacle"
+    # Most scenes give an optimal trajectory (PARM's fixed planes and time make it more brittle).
+    assert solved >= (0.9 if variant == "parm_star" else 0.75) * NUM_SCENES
+
+
+def test_success_rate_and_parm_star_is_no_worse() -> None:
+    star, parm = labels("parm_star"), labels("parm")
+    assert sum(lab.status == "optimal" for lab in star.values()) >= 0.9 * NUM_SCENES
+    both = [s for s in range(NUM_SCENES) if star[s].ok and parm[s].ok]
+    better = [s for s in both if star[s].costs[0] <= parm[s].costs[0] + 1e-6]
+    print(f"PARM* cost <= PARM cost in {len(better)}/{len(both)} scenes where both succeed")
+    assert len(both) >= NUM_SCENES // 2 and len(better) >= 0.7 * len(both)
+
+
+def test_fov_term_prefers_keeping_the_obstacles_in_view() -> None:
+    """Same path, two yaws: looking at the two obstacles beats looking away (computed both)."""
+    _, obs = scene(3)
+    ex = expert("parm_star")
+    sc = scene_from_observation(obs)
+    nlp = ex.nlp(*sc.shape)
+    ctrl, half, speed = ex.slot_data(sc)
+    params = nlp.pack_params(sc.start.v, sc.start.a, sc.start.yaw_rate, sc.goal, ctrl, half, speed)
+    toward = np.arctan2(sc.obstacle_ctrl[0, 5, 1], sc.obstacle_ctrl[0, 5, 0])
+    free = np.linspace(0.2, 1.0, 5)[:, None] * np.array([1.0, 0.0, 0.0])
+    n_planes = nlp.num_x - 22
+    fov = {}
+    for name, yaw in (("toward", toward), ("away", toward + np.pi)):
+        x = np.concatenate([free.ravel(), np.full(6, yaw), [3.0], np.zeros(n_planes)])
+        fov[name] = float(nlp.cost_terms(x, params)[4])
+    assert fov["toward"] < fov["away"]  # lower cost = better: in view the cubed term is negative
+
+
+@pytest.mark.parametrize(
+    "obs",
+    [
+        {"own": np.zeros(11)},
+        {
+            "own": np.zeros(10),
+            "obstacles": np.zeros((4, 33)),
+            "obstacles_mask": np.zeros(4),
+            "agents": np.zeros((4, 33)),
+            "agents_mask": np.zeros(4),
+        },
+        {
+            "own": np.full(11, np.nan),
+            "obstacles": np.zeros((4, 33)),
+            "obstacles_mask": np.zeros(4),
+            "agents": np.zeros((4, 33)),
+            "agents_mask": np.zeros(4),
+        },
+        "not an observation",
+    ],
+)
+def test_bad_observation_gives_an_error_label(obs) -> None:
+    label = expert("parm").solve(obs)
+    assert label.status == "error" and label.message and label.actions.shape == (0, 22)
+
+
+def test_infeasible_scene_is_reported_quickly() -> None:
+    """A drone moving at 9 m/s (limit 2) cannot satisfy the velocity limit at its start."""
+    _, obs = scene(0)
+    bad = {k: np.array(v, copy=True) for k, v in obs.items()}
+    bad["own"][0:3] = 0.9  # 9 m/s on each axis
+    label = expert("parm_star").solve(bad)
+    assert label.status == "infeasible" and not label.ok
+    assert label.solve_time < 2.0
+    assert np.all(np.isfinite(label.actions)) and np.all(np.isfinite(label.costs))
