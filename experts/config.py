@@ -39,7 +39,7 @@ class ExpertConfig:
 
     variant: str = "parm_star"
     num_trajs: int = 1
-    extra_guesses: int = 2
+    extra_guesses: int = 4
     weights: CostWeights = field(default_factory=CostWeights)
     limits: DynamicLimits = field(default_factory=DynamicLimits)
     planning_radius: float = 10.0
@@ -47,7 +47,7 @@ class ExpertConfig:
     margin: float = 0.15
     time_factor: float = 1.1
     fov_x_deg: float = 76.0
-    fov_samples: int = 29
+    fov_samples: int = 15
     obstacle_samples: int = 2
     max_iter: int = 200
     max_cpu_time: float = 1.0

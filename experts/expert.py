@@ -113,21 +113,26 @@ class Expert:
         ctrl, half, speed = self.slot_data(scene)
         total_t = total_time_guess(scene.goal, cfg.limits.v, cfg.limits.a, cfg.time_factor)
         yaw = yaw_guess(scene.obstacle_ctrl, scene.goal)
-        # Rank every candidate path by how clear of the slots it is (the role of the original's
-        # graph search), shortest first among equals, and solve the best num_trajs of them.
+        # Rank the candidate paths: those reaching farthest toward the goal first, among them the
+        # clearest of the slots (the role of the original's graph search), then the shortest; the
+        # shorter moves are fallbacks for when the far ones fail.
         candidates = []
         for free in position_guesses(scene.goal, MAX_GUESSES, total_t, cfg.limits.v):
             planes, blocked = separating_planes(
                 guess_ctrl(scene.start, free, total_t), total_t, ctrl, half, speed, cfg.obstacle_samples
             )
+            to_goal = round(float(np.linalg.norm(free[-1] - scene.goal)), 1)
             length = float(np.sum(np.linalg.norm(np.diff(np.vstack([np.zeros(3), free]), axis=0), axis=1)))
-            candidates.append((blocked, length, free, planes))
-        candidates.sort(key=lambda c: (c[0], c[1]))
+            candidates.append((to_goal, blocked, length, free, planes))
+        candidates.sort(key=lambda c: c[:3])
         found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
-        # Solve in rank order until num_trajs solutions, trying a few more guesses when some fail.
-        for tried, (_, _, free, planes) in enumerate(candidates):
-            if len(found) >= cfg.num_trajs or tried >= cfg.num_trajs + cfg.extra_guesses:
+        # Solve in rank order until num_trajs solutions, trying a few more guesses when some fail;
+        # if all of those fail, the clearest remaining guess gets one last try.
+        budget = cfg.num_trajs + cfg.extra_guesses
+        order = candidates[:budget] + sorted(candidates[budget:], key=lambda c: (c[1], c[0]))[:1]
+        for tried, (*_, free, planes) in enumerate(order):
+            if len(found) >= cfg.num_trajs or (tried >= budget and found):
                 break
             x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
             if nlp.star:

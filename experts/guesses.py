@@ -2,9 +2,9 @@
 PARM's fixed total time and separating planes.
 
 Position guesses (frame f, start at the origin): the straight line to the goal, then detours that
-bulge sideways (left, right) and vertically (up, down) by ``detour`` metres in the middle, then a
-wider sideways pair. The yaw guess turns toward the nearest obstacle's predicted position at
-mid-horizon (toward the goal when there is none).
+bulge sideways (left, right) and vertically (up, down) by ``detour`` metres in the middle, a wider
+sideways pair, two diagonal detours and two shorter straight moves. The yaw guess turns toward
+the nearest obstacle's predicted position at mid-horizon (toward the goal when there is none).
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def total_time_guess(goal: FloatArray, v_max: float, a_max: float, factor: float
     return float(np.clip(factor * per_axis, T_MIN, T_MAX))
 
 
-MAX_GUESSES = 9
+MAX_GUESSES = 11
 # Where the free control points q3..q6 sit along the curve (their Greville abscissae, as a
 # fraction of T); q7 = q8 = q9 is the end point.
 _GREVILLE = np.array([2.0, 3.0, 4.0, 5.0]) / NUM_SEG
@@ -61,14 +61,30 @@ def position_guesses(
     heading = end[:2] / max(float(np.linalg.norm(end[:2])), 1e-6)
     side = np.array([-heading[1], heading[0], 0.0])
     up = np.array([0.0, 0.0, 1.0])
-    offsets = [np.zeros(3), side, -side, up, -up, 2.0 * side, -2.0 * side, side + up, -side - up]
-    if count > len(offsets):
-        raise ValueError(f"at most {len(offsets)} distinct guesses, asked for {count}")
+    # (offset direction, fraction of the reach): straight, detours, then shorter moves that stop
+    # before a crossing obstacle (the only clear choice for PARM's fixed planes at times).
+    shapes = [
+        (np.zeros(3), 1.0),
+        (side, 1.0),
+        (-side, 1.0),
+        (up, 1.0),
+        (-up, 1.0),
+        (2.0 * side, 1.0),
+        (-2.0 * side, 1.0),
+        (side + up, 1.0),
+        (-side - up, 1.0),
+        (np.zeros(3), 0.5),
+        (np.zeros(3), 0.2),
+    ]
+    if count > len(shapes):
+        raise ValueError(f"at most {len(shapes)} distinct guesses, asked for {count}")
     tau = np.append(_GREVILLE, 1.0)
-    progress = _profile(tau)[:, None] * end[None, :]
     bulge = (np.sin(np.pi * _profile(tau)) * min(1.0, detour))[:, None]
     scale = min(detour, max(reach, 0.5))  # detours no wider than the path is long
-    return [progress + bulge * (scale * off)[None, :] for off in offsets[:count]]
+    return [
+        _profile(tau)[:, None] * (frac * end)[None, :] + bulge * (scale * off)[None, :]
+        for off, frac in shapes[:count]
+    ]
 
 
 def yaw_guess(obstacle_ctrl: FloatArray, goal: FloatArray) -> float:

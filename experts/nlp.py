@@ -13,8 +13,8 @@ i)``, summed over every obstacle slot, by Simpson's rule. The camera axis follow
 acceleration and the yaw (thrust along ``a + g e_z``, the Hopf-fibration heading of
 ``primer_env.core.camera``).
 
-Constraints: velocity, acceleration, jerk and yaw-rate limits on the Bernstein (Bezier) points of
-each segment's derivatives (their convex hull contains the derivative); since frame f is rotated
+Constraints: velocity, acceleration, jerk and yaw-rate limits on the control points of the
+derivative splines (their convex hull contains the derivative); since frame f is rotated
 by the drone's yaw, which the observation does not carry, the per-axis world limits are kept by
 bounding the horizontal norm and the vertical component (conservative by up to sqrt 2 on the
 diagonals, exact along the axes); control points
@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from experts.config import ExpertConfig
-from primer_env.core.bspline import segment_matrices
+from primer_env.core.bspline import derivative_ctrl, segment_matrices
 from primer_env.core.camera import GRAVITY
 from primer_env.core.trajectory import (
     NUM_SEG,
@@ -62,6 +62,19 @@ _STATUS = {
     "Maximum_WallTime_Exceeded": "timeout",
 }
 _CORNERS = np.array(list(product((-1.0, 1.0), repeat=3)))
+
+
+def _derivative_matrices(degree: int) -> dict[int, FloatArray]:
+    """Maps from a spline's control points to those of its derivatives (segment duration 1)."""
+    n = NUM_SEG + degree
+    out, current = {}, np.eye(n)
+    for order in range(1, degree + 1):
+        current = derivative_ctrl(current, degree - order + 1, float(NUM_SEG))  # columns: dims
+        out[order] = current
+    return out
+
+
+_DERIVATIVE = {POS_DEGREE: _derivative_matrices(POS_DEGREE), YAW_DEGREE: _derivative_matrices(YAW_DEGREE)}
 
 
 @dataclass(frozen=True)
@@ -156,31 +169,25 @@ class TrajectoryNLP:
 
         g, lbg, ubg = [], [], []
 
-        def bound(expr: ca.SX, limit: ca.SX) -> None:  # -limit <= expr <= limit, per entry
-            g.extend([expr - limit, -expr - limit])
-            lbg.extend([-np.inf] * (2 * expr.numel()))
-            ubg.extend([0.0] * (2 * expr.numel()))
-
-        def bound_axes(vec: ca.SX, limit: ca.SX) -> None:
+        def bound(values: list, limit: float) -> None:
             # Frame f is rotated by the drone's (unobserved) yaw, so a per-axis world limit is
-            # kept by bounding the horizontal norm (a disc, convex: its Bernstein points suffice)
-            # and the vertical component.
-            g.append(vec[0] ** 2 + vec[1] ** 2 - limit**2)
-            lbg.append(-np.inf)
-            ubg.append(0.0)
-            bound(vec[2], limit)
+            # kept by bounding the horizontal norm (a disc: convex, so control points suffice) and
+            # the vertical component.
+            for vec in values:
+                g.extend([vec[0] ** 2 + vec[1] ** 2, vec[2]])
+                lbg.extend([-np.inf, -limit])
+                ubg.extend([limit**2, limit])
 
-        # Dynamic limits on the Bernstein points of each segment's derivatives (u-units).
-        for j in range(NUM_SEG):
-            c = pc[j]
-            d1 = [c[1], 2 * c[2], 3 * c[3]]  # velocity polynomial * h
-            for b in (d1[0], d1[0] + d1[1] / 2, d1[0] + d1[1] + d1[2]):
-                bound_axes(b, lim.v * h)
-            for b in (2 * c[2], 2 * c[2] + 6 * c[3]):
-                bound_axes(b, lim.a * h**2)
-            bound_axes(6 * c[3], lim.j * h**3)
-            for b in (yc[j][1], yc[j][1] + 2 * yc[j][2]):
-                bound(b, lim.yaw_rate * h)
+        # Dynamic limits on the control points of the derivative splines (their convex hulls
+        # contain the derivatives): velocity (9), acceleration (8), jerk (7), yaw rate (8).
+        qmat = ca.horzcat(*q).T  # (10, 3)
+        for order, limit in ((1, lim.v), (2, lim.a), (3, lim.j)):
+            ctrl_d = ca.mtimes(ca.DM(_DERIVATIVE[POS_DEGREE][order]), qmat) / h**order
+            bound([ctrl_d[r, :].T for r in range(ctrl_d.shape[0])], limit)
+        yaw_rate = ca.mtimes(ca.DM(_DERIVATIVE[YAW_DEGREE][1]), ca.vertcat(*y)) / h
+        g.append(yaw_rate)
+        lbg.extend([-lim.yaw_rate] * yaw_rate.numel())
+        ubg.extend([lim.yaw_rate] * yaw_rate.numel())
         for i in range(3, 8):  # the free points (the rest follow the start) in the sphere
             g.append(ca.sumsqr(q[i]))
             lbg.append(-np.inf)

@@ -2,7 +2,7 @@
 # planes (from the initial guess) are fixed.
 variant: parm
 num_trajs: 1            # the paper's "# trajs": 1 or 6
-extra_guesses: 2        # more guesses tried when some fail
+extra_guesses: 4        # more guesses tried when some fail
 weights:                # panther.yaml's, but time (0.001 there): see CostWeights
   jerk: 0.0
   yaw: 0.01
@@ -19,7 +19,7 @@ drone_size: 0.2         # m, full edge
 margin: 0.15            # m, localization bounds + prediction-fit error
 time_factor: 1.1        # PARM only
 fov_x_deg: 76.0
-fov_samples: 29         # Simpson samples (odd)
+fov_samples: 15         # Simpson samples (odd; PANTHER used 14)
 obstacle_samples: 2     # per segment, each swept over its share of the segment
 max_iter: 200
 max_cpu_time: 1.0       # s per IPOPT solve -> status "timeout"
