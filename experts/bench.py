@@ -112,6 +112,7 @@ def bench_flights(seeds: int) -> list[dict]:
         results = []
         for seed in tqdm(range(seeds), desc=f"flights {name}", leave=False):
             obs, infos = env.reset(seed=seed)
+            planner.warm_up(obs)  # NLP building is not planning time
             while env.agents:
                 obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
             results.append(env.metrics())

@@ -17,7 +17,8 @@ Constraints: velocity, acceleration, jerk and yaw-rate limits on the control poi
 derivative splines (their convex hull contains the derivative); since frame f is rotated
 by the drone's yaw, which the observation does not carry, the per-axis world limits are kept by
 bounding the horizontal norm and the vertical component (conservative by up to sqrt 2 on the
-diagonals, exact along the axes); control points
+diagonals, exact along the axes); the vertical acceleration stays above -0.8 g (a multirotor's
+thrust cannot point down); control points
 within the planning radius, ``T <= 6 s``, and for every slot and segment: the segment's Bernstein
 points on one side of its plane (``n.x + d <= -1``) and, for PARM*, the slot's inflated box on the
 other (``n.w + d >= 1``) at ``obstacle_samples`` times inside the segment, each box grown by the
@@ -53,6 +54,7 @@ FloatArray = NDArray[np.float64]
 NUM_FREE = 15 + 6  # q3..q7 and y2..y7
 PLANE_DIM = 4
 PIECES = NUM_SEG + 1  # planes per slot: the segments and the final hover
+MAX_DOWN_ACC = 0.8 * GRAVITY  # m/s^2: the thrust never drops below 20 % of hover thrust
 # IPOPT return statuses -> label statuses.
 _STATUS = {
     "Solve_Succeeded": "optimal",
@@ -105,8 +107,10 @@ def _spline_at(ctrl: ca.SX, t: ca.SX) -> ca.SX:
 def _camera_axis(acc: ca.SX, yaw: ca.SX) -> ca.SX:
     """Body x axis from the acceleration (3,) and yaw, as in ``primer_env.core.camera``."""
     xi = acc + ca.DM([0.0, 0.0, GRAVITY])
-    zb = xi / ca.norm_2(xi)
-    w = ca.vertcat(zb[0], zb[1], 0.0) / (1.0 + zb[2]) + ca.DM([0.0, 0.0, 1.0])
+    # The small constants keep value and gradient finite at the chart's singularities (no thrust,
+    # or thrust straight down), where the camera axis is undefined anyway.
+    zb = xi / ca.sqrt(ca.sumsqr(xi) + 1e-9)
+    w = ca.vertcat(zb[0], zb[1], 0.0) / (1.0 + zb[2] + 1e-9) + ca.DM([0.0, 0.0, 1.0])
     cy, sy = ca.cos(yaw), ca.sin(yaw)
     return ca.vertcat(cy, sy, 0.0) - (zb[0] * cy + zb[1] * sy) * w
 
@@ -184,6 +188,10 @@ class TrajectoryNLP:
         for order, limit in ((1, lim.v), (2, lim.a), (3, lim.j)):
             ctrl_d = ca.mtimes(ca.DM(_DERIVATIVE[POS_DEGREE][order]), qmat) / h**order
             bound([ctrl_d[r, :].T for r in range(ctrl_d.shape[0])], limit)
+            if order == 2:  # a multirotor cannot pull down: keep the thrust (a + g e_z) upward
+                g.append(ctrl_d[:, 2])
+                lbg.extend([-MAX_DOWN_ACC] * ctrl_d.shape[0])
+                ubg.extend([np.inf] * ctrl_d.shape[0])
         yaw_rate = ca.mtimes(ca.DM(_DERIVATIVE[YAW_DEGREE][1]), ca.vertcat(*y)) / h
         g.append(yaw_rate)
         lbg.extend([-lim.yaw_rate] * yaw_rate.numel())

@@ -22,6 +22,12 @@ class ExpertPlanner:
         self.expert = expert
         self.last_labels: dict[str, Label] = {}
 
+    def warm_up(self, obs: dict) -> None:
+        """Build the NLPs for these observations' shapes now, so that building (seconds, once per
+        shape) is not reported as the first plans' compute time."""
+        for o in obs.values():
+            self.expert.solve(o)
+
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
         out = {}
         for agent in env.agents:

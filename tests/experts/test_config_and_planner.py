@@ -1,0 +1,54 @@
+"""The expert configs load and validate; an expert drives a drone in the environment."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import primer_env
+from experts import Expert, ExpertConfig
+from experts.planner import ExpertPlanner
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "expert"
+
+
+@pytest.mark.parametrize("name", ["parm", "parm_star"])
+def test_config_files_build_the_expert(name: str) -> None:
+    cfg = ExpertConfig.from_dict(yaml.safe_load((CONFIGS / f"{name}.yaml").read_text()))
+    assert cfg.variant == name
+    assert (cfg.limits.v, cfg.limits.a, cfg.limits.j) == (2.0, 10.0, 30.0)  # the paper's limits
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"variant": "parm_plus"}, "variant"),
+        ({"num_trajs": 0}, "num_trajs"),
+        ({"fov_samples": 28}, "fov_samples"),
+        ({"max_cpu_time": -1.0}, "max_cpu_time"),
+        ({"margin": float("nan")}, "margin"),
+        ({"time_factor": 0.5}, "time_factor"),
+        ({"colour": 1}, "colour"),
+    ],
+)
+def test_bad_settings_name_the_field(kwargs: dict, field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        ExpertConfig.from_dict(kwargs)
+
+
+def test_expert_drives_a_drone_with_measured_latency() -> None:
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle", latency_mode="measured")
+    planner = ExpertPlanner(Expert(ExpertConfig(variant="parm_star")))
+    obs, infos = env.reset(seed=0)
+    planner.warm_up(obs)
+    start = env.unwrapped.swarm.true_pos[0].copy()
+    for _ in range(15):
+        obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
+    metrics = env.metrics()
+    assert metrics["plans_committed"] >= 1
+    assert metrics["compute_time_median_ms"] > 0  # the solves' wall-clock times reached the env
+    moved = np.linalg.norm(env.unwrapped.swarm.true_pos[0] - start)
+    assert moved > 0.3 and metrics["collisions_drone_obstacle"] == 0
