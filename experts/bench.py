@@ -70,7 +70,6 @@ def bench_solves(scenes: dict[str, list[dict]]) -> list[dict]:
         for name, variant, trajs in PLANNERS:
             expert = Expert(ExpertConfig(variant=variant, num_trajs=trajs))
             expert.solve(obs_list[0])  # warm-up: builds the NLP of this shape
-            builds = [nlp.build_seconds for nlp in expert._nlps.values()]
             labels = [
                 expert.solve(o) for o in tqdm(obs_list, desc=f"{env_name} {name} x{trajs}", leave=False)
             ]
@@ -90,7 +89,7 @@ def bench_solves(scenes: dict[str, list[dict]]) -> list[dict]:
                         for s in ("optimal", "feasible", "infeasible", "timeout", "error")
                     },
                     "cost": float(np.median(costs)) if costs else float("nan"),
-                    "build_s": float(np.max(builds)),
+                    "build_s": expert.build_seconds,
                     "scenes": len(labels),
                 }
             )

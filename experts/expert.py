@@ -83,6 +83,11 @@ class Expert:
             self._nlps[key] = TrajectoryNLP(self.cfg, num_obstacles, num_agents)
         return self._nlps[key]
 
+    @property
+    def build_seconds(self) -> float:
+        """The longest NLP build so far (seconds; each shape is built once)."""
+        return max((nlp.build_seconds for nlp in self._nlps.values()), default=0.0)
+
     def solve(self, obs: dict) -> Label:
         started = time.perf_counter()
         try:
@@ -135,23 +140,12 @@ class Expert:
             if len(found) >= cfg.num_trajs or (tried >= budget and found):
                 break
             x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
-            if nlp.star:
+            if nlp.star:  # T and the planes are decision variables: the guess starts them
                 x0 = np.concatenate([x0, [total_t], planes])
-                params = nlp.pack_params(
-                    scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed
-                )
-            else:
-                params = nlp.pack_params(
-                    scene.start.v,
-                    scene.start.a,
-                    scene.start.yaw_rate,
-                    scene.goal,
-                    ctrl,
-                    half,
-                    speed,
-                    total_t,
-                    planes,
-                )
+            fixed = {} if nlp.star else {"total_time": total_t, "planes": planes}
+            params = nlp.pack_params(
+                scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed, **fixed
+            )
             sol = nlp.solve(x0, params)
             statuses.append(sol.status)
             messages.append(sol.return_status)
