@@ -108,6 +108,7 @@ class Perception:
         nd, no, w = num_drones, obstacles.num, config.max_samples
         self.hist_t = np.full((nd, no, w), -np.inf)
         self.hist_p = np.zeros((nd, no, w, 3))
+        self.hist_new = np.zeros((nd, no, w), dtype=bool)
         self.head = np.zeros((nd, no), dtype=np.int64)
         self.t_last = np.full((nd, no), -np.inf)
         self.coeffs = np.zeros((nd, no, 3, 3))  # own fits, ascending powers (unused rows zero)
@@ -120,25 +121,26 @@ class Perception:
         return self.cfg.mode == "oracle"
 
     def detect(self, t: ArrayLike, seen: ArrayLike, measured: ArrayLike) -> None:
-        """Record detections: ``seen`` ``(k, nd, no)`` bool, ``measured`` ``(k, nd, no, 3)``."""
+        """Record detections: ``seen`` ``(k, nd, no)`` bool, ``measured`` ``(k, nd, no, 3)``.
+
+        Times must not decrease from call to call (they are the simulation's clock).
+        """
         if self.oracle:
             return
         seen = np.asarray(seen, bool)
         times = np.atleast_1d(np.asarray(t, float))
-        k, d, o = np.nonzero(seen)
-        if len(k) == 0:
-            return
-        # The r-th detection of a track in this batch goes r places after the track's head.
-        rank = (np.cumsum(seen, axis=0) - 1)[k, d, o]
+        measured = np.asarray(measured)
         w = self.cfg.max_samples
-        slot = (self.head[d, o] + rank) % w
-        self.hist_t[d, o, slot] = times[k]
-        self.hist_p[d, o, slot] = np.asarray(measured)[k, d, o]
-        count = seen.sum(axis=0)
-        self.head = (self.head + count) % w
-        hit = count > 0
-        self.t_last[hit] = times[np.argmax(np.cumsum(seen, axis=0) == count, axis=0)][hit]
-        self._dirty |= hit
+        for k in np.nonzero(seen.any(axis=(1, 2)))[0]:  # frames with detections, in time order
+            d, o = np.nonzero(seen[k])
+            h = self.head[d, o]
+            # A repeated time adds no rank to the fit; remember which samples bring a new one.
+            self.hist_new[d, o, h] = times[k] != self.t_last[d, o]
+            self.hist_t[d, o, h] = times[k]
+            self.hist_p[d, o, h] = measured[k, d, o]
+            self.head[d, o] = (h + 1) % w
+            self.t_last[d, o] = times[k]
+            self._dirty[d, o] = True
 
     def _refit(self) -> None:
         """Least-squares fits of every track with new detections, by batched normal equations."""
@@ -149,19 +151,15 @@ class Perception:
         dt = self.hist_t[d, o] - t_last[:, None]  # (k, W); -inf where empty
         use = dt >= -self.cfg.window
         # The degree is capped by the number of distinct detection times (repeats add no rank).
-        ordered = np.sort(np.where(use, dt, np.inf), axis=1)
-        with np.errstate(invalid="ignore"):  # inf - inf past the used samples; masked below
-            steps = np.diff(ordered, axis=1) > 1e-12
-        distinct = 1 + np.sum(steps & np.isfinite(ordered[:, 1:]), axis=1)
+        distinct = np.maximum(np.sum(self.hist_new[d, o] & use, axis=1), 1)
         degree = np.minimum(self.cfg.poly_degree, distinct - 1)  # (k,)
-        powers = np.arange(3)
-        active = powers[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
-        vander = np.where(
-            use[:, :, None] & active[:, None, :], np.where(use, dt, 0.0)[:, :, None] ** powers, 0.0
-        )  # (k, W, 3)
-        normal = np.einsum("kwi,kwj->kij", vander, vander)
-        normal += np.eye(3) * ~active[:, :, None]  # unused coefficients: pinned to zero
-        rhs = np.einsum("kwi,kwd->kid", vander, np.where(use[:, :, None], self.hist_p[d, o], 0.0))
+        active = np.arange(3)[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
+        dt = np.where(use, dt, 0.0)
+        weight = use.astype(float)
+        vander = np.stack([weight, dt * weight, dt * dt * weight], axis=-1) * active[:, None, :]  # (k, W, 3)
+        vt = vander.transpose(0, 2, 1)
+        normal = vt @ vander + np.eye(3) * ~active[:, :, None]  # unused coefficients: pinned to zero
+        rhs = vt @ (self.hist_p[d, o] * weight[:, :, None])
         self.coeffs[d, o] = np.linalg.solve(normal, rhs)
         self._dirty[d, o] = False
 
