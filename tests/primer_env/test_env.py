@@ -96,9 +96,13 @@ def test_spaces_identical_objects_and_obs_in_space() -> None:
     assert env.observation_space("drone_0") is env.observation_space("drone_2")
     assert env.action_space("drone_1") is env.action_space("drone_1")
     obs, _ = env.reset(seed=0)
+    for i, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(i)
+    space = env.observation_space("drone_0")
     for _ in range(20):
         for o in obs.values():
-            assert env.observation_space("drone_0").contains(o)
+            bad = [k for k in space if not space[k].contains(o[k])]
+            assert not bad, {k: (o[k].min(), o[k].max(), np.isnan(o[k]).sum()) for k in bad}
         obs, *_ = env.step({a: env.action_space(a).sample() for a in env.agents})
 
 

@@ -134,7 +134,9 @@ def _central_difference(spline, t, nu, h):
 def test_derivatives_match_finite_differences(spline, nu, seed):
     rng = np.random.default_rng(seed)
     t = _times_inside_segments(spline, rng)
-    h = 1e-3 * spline.h  # the stencil (at most 2h) stays inside the segment
+    # The stencil (at most 2h) stays inside the segment; the third difference divides by h^3,
+    # so it takes a larger step against round-off (it is exact up to degree 4, O(h^2) beyond).
+    h = (1e-3 if nu < 3 else 1e-2) * spline.h
     expected = _central_difference(spline, t, nu, h)
     scale = (1.0 + np.abs(spline.ctrl).max()) / spline.h**nu
     # Round-off of the stencil grows with the derivative itself: relative and absolute bounds.
