@@ -92,7 +92,7 @@ def test_infos_are_numeric_with_fixed_keys() -> None:
 
 
 def test_spaces_identical_objects_and_obs_in_space() -> None:
-    env = primer_env.parallel_env(num_drones=3, num_obstacles=2)
+    env = primer_env.parallel_env(num_drones=3, num_obstacles=2, terminate_on_collision=False)
     assert env.observation_space("drone_0") is env.observation_space("drone_2")
     assert env.action_space("drone_1") is env.action_space("drone_1")
     obs, _ = env.reset(seed=0)
