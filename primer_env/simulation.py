@@ -91,7 +91,7 @@ class Swarm:
         self.perception = Perception(
             self.n,
             self.obstacles,
-            PerceptionConfig(mode=cfg.perception, noise_sigma=cfg.detection_noise, share=cfg.share_obstacles),
+            PerceptionConfig(mode=cfg.perception, noise_sigma=cfg.detection_noise),
         )
         self.camera = Camera(cfg.fov_x_deg, cfg.fov_y_deg, cfg.fov_depth)
         self.limits = DynamicLimits(cfg.v_max, cfg.a_max, cfg.j_max, cfg.yaw_rate_max)

@@ -40,7 +40,9 @@ class PerceptionConfig:
         poly_degree: degree of the fit (0, 1 or 2).
         extrapolate: seconds a fit is extrapolated past its last detection before holding (>= 0).
         forget_after: seconds after the last detection when an obstacle is dropped (> 0).
-        share: whether drones share their tracks.
+
+    Whether and how often tracks are shared is the environment's business (it carries them over
+    its delayed message bus): see ``EnvConfig.share_obstacles`` and ``share_period``.
     """
 
     mode: str = "tracking"
@@ -50,7 +52,6 @@ class PerceptionConfig:
     poly_degree: int = 2
     extrapolate: float = 1.0
     forget_after: float = 5.0
-    share: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in PERCEPTION_MODES:
