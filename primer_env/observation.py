@@ -81,9 +81,14 @@ def observation_space(max_obstacles: int, max_agents: int) -> spaces.Dict:
 
 def yaw_rotations(yaw: FloatArray) -> FloatArray:
     """Rotations about z, shape ``(n, 3, 3)`` (frame f to world)."""
+    yaw = np.asarray(yaw, float).reshape(-1)
     c, s = np.cos(yaw), np.sin(yaw)
-    zero, one = np.zeros_like(c), np.ones_like(c)
-    return np.stack([c, -s, zero, s, c, zero, zero, zero, one], axis=-1).reshape(-1, 3, 3)
+    rot = np.zeros((len(yaw), 3, 3))
+    rot[:, 0, 0] = rot[:, 1, 1] = c
+    rot[:, 0, 1] = -s
+    rot[:, 1, 0] = s
+    rot[:, 2, 2] = 1.0
+    return rot
 
 
 def encode_own(
@@ -94,10 +99,19 @@ def encode_own(
     yaw_rate: FloatArray,
     goal: FloatArray,
     due: FloatArray,
+    rot: FloatArray | None = None,
 ) -> FloatArray:
-    """The ``own`` entries of ``n`` drones from their states at A: shape ``(n, 11)``."""
+    """The ``own`` entries of ``n`` drones from their states at A: shape ``(n, 11)``.
+
+    ``rot`` is ``yaw_rotations(yaw)`` when the caller already has it.
+    """
+    if rot is None:
+        rot = yaw_rotations(yaw)
     # v, a and the goal offset into frame f with one batched product (rows times R).
-    local = np.stack([v, a, goal - p], axis=1) @ yaw_rotations(yaw)
+    rows = np.empty((len(p), 3, 3))
+    rows[:, 0], rows[:, 1] = v, a
+    np.subtract(goal, p, out=rows[:, 2])
+    local = rows @ rot
     g = local[:, 2]
     dist = np.sqrt(np.sum(g * g, axis=1, keepdims=True))
     own = np.empty((len(p), OWN_DIM))
@@ -117,6 +131,7 @@ def encode_slots(
     yaw: FloatArray,
     max_slots: int,
     what: str,
+    rot: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Encode fitted trajectories into padded, nearest-first slots for ``n`` drones at once.
 
@@ -127,6 +142,7 @@ def encode_slots(
         p, yaw: each drone's position and yaw at A (the origin and rotation of its frame f).
         max_slots: slots in the observation; more valid entries raise ``ValueError``.
         what: name of the entries, for the error message.
+        rot: ``yaw_rotations(yaw)``, when the caller already has it.
 
     Returns:
         ``slots`` ``(n, max_slots, 33)`` and ``mask`` ``(n, max_slots)``. Entries are sorted by
@@ -148,7 +164,9 @@ def encode_slots(
     keep = valid[rows, order]
     # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
     # moving the control points into frame f equals fitting in frame f.
-    local = (ctrl[rows, order] - p[:, None, None, :]) @ yaw_rotations(yaw)[:, None]
+    if rot is None:
+        rot = yaw_rotations(yaw)
+    local = (ctrl[rows, order] - p[:, None, None, :]) @ rot[:, None]
     slots[:, :used, :30] = local.reshape(n, used, 30) * (keep[:, :, None] / POS_SCALE)
     slots[:, :used, 30:] = sizes[rows, order] * (keep[:, :, None] / BOX_SCALE)
     mask[:, :used] = keep

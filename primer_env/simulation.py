@@ -25,8 +25,8 @@ from primer_env.core.cost import CostWeights, fov_rate
 from primer_env.core.deconfliction import Deconflictor, PlanStatus
 from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
-from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory, sample_plans
-from primer_env.observation import FIT_TIMES, encode_own, encode_slots, fit_ctrl
+from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
+from primer_env.observation import FIT_TIMES, encode_own, encode_slots, fit_ctrl, yaw_rotations
 from primer_env.scenarios import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -96,6 +96,9 @@ class Swarm:
         self.camera = Camera(cfg.fov_x_deg, cfg.fov_y_deg, cfg.fov_depth)
         self.limits = DynamicLimits(cfg.v_max, cfg.a_max, cfg.j_max, cfg.yaw_rate_max)
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
+        # Constants of the per-step overlap test (a drone never collides with itself).
+        self._not_self = ~np.eye(self.n, dtype=bool)
+        self._reach = (cfg.drone_size + self.obstacles.size) / 2.0  # (m, 3): centre gap per axis
         self.loc_error = np.zeros((self.n, 3))
         self._free_walk = np.zeros((self.n, 3))
         self.true_pos = scenario.starts.copy()
@@ -107,6 +110,7 @@ class Swarm:
         self._track_seq = 0
         self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
         self._stack: PlanStack | None = None
+        self._agents_stack: PlanStack | None = None
         self.contexts = self._contexts()
 
     # -- decisions ---------------------------------------------------------------------------
@@ -169,7 +173,7 @@ class Swarm:
         # Times from integer counters: no drift of the sim clock over long episodes.
         ts = (self.steps * k + np.arange(1, k + 1)) * cfg.sim_dt
         self._run_events(ts)
-        dist_before = np.linalg.norm(self.true_pos - self.goals, axis=1)
+        dist_before = self._goal_distance()
 
         # The next replanning points A are sampled in the same batch (the last column).
         times = np.empty((self.n, k + 1))
@@ -196,10 +200,7 @@ class Swarm:
             in_view = in_range = np.zeros((k, n, 0), dtype=bool)
             integrand = np.zeros((k, n))
 
-        dd = np.all(np.abs(true_pos[:, :, None] - true_pos[:, None]) < cfg.drone_size, axis=-1)
-        dd &= ~np.eye(n, dtype=bool)
-        reach = (cfg.drone_size + self.obstacles.size) / 2.0  # (m, 3)
-        do = np.all(np.abs(true_pos[:, :, None] - obs_pos[:, None]) < reach[None, None], axis=-1)
+        dd, do = self._overlaps(true_pos, obs_pos)
         collision = dd.any(axis=(0, 2)) | do.any(axis=(0, 2))
 
         transl, yawv = self.limits.violations(v, a, j, yaw_rate)
@@ -226,7 +227,7 @@ class Swarm:
         self._share_tracks()
         self.contexts = self._contexts(raw_all[:, :, k - 1 :])
         return StepResult(
-            progress=dist_before - np.linalg.norm(self.true_pos - self.goals, axis=1),
+            progress=dist_before - self._goal_distance(),
             arrived_now=arrived_now,
             collision=collision,
             violation_frac=(transl | yawv).mean(axis=0),
@@ -236,6 +237,19 @@ class Swarm:
             yaw_violation=yawv.any(axis=0),
             any_collision=bool(collision.any()),
         )
+
+    def _goal_distance(self) -> FloatArray:
+        gap = self.true_pos - self.goals
+        return np.sqrt((gap * gap).sum(axis=1))
+
+    def _overlaps(
+        self, true_pos: FloatArray, obs_pos: FloatArray
+    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+        """Box overlaps at every substep: drone-drone ``(k, n, n)`` and drone-obstacle ``(k, n, m)``."""
+        dd = (np.abs(true_pos[:, :, None] - true_pos[:, None]) < self.cfg.drone_size).all(axis=-1)
+        dd &= self._not_self
+        do = (np.abs(true_pos[:, :, None] - obs_pos[:, None]) < self._reach).all(axis=-1)
+        return dd, do
 
     def _set_status(self, i: int, status: PlanStatus) -> None:
         self.last_status[i] = int(status)
@@ -318,7 +332,7 @@ class Swarm:
     def _arrivals(self, ts: FloatArray, true_pos: FloatArray) -> NDArray[np.bool_]:
         tol = self.cfg.goal_tolerance
         gap = true_pos - self.goals[None]
-        close = np.sum(gap * gap, axis=-1) <= tol * tol  # (k, n)
+        close = (gap * gap).sum(axis=-1) <= tol * tol  # (k, n)
         now = np.zeros(self.n, dtype=bool)
         near = ~self.arrived & close.any(axis=0)
         if not near.any():
@@ -331,6 +345,12 @@ class Swarm:
         return now
 
     # -- observation -------------------------------------------------------------------------
+    def _agent_stack(self, plans: list[Plan]) -> PlanStack:
+        """The others' plans as the observations sample them; rebuilt only when one changes."""
+        if self._agents_stack is None or not self._agents_stack.matches(plans):
+            self._agents_stack = PlanStack(plans)
+        return self._agents_stack
+
     def observe_all(self, max_obstacles: int, max_agents: int) -> dict[str, FloatArray]:
         """Every drone's observation, stacked: each entry has a leading axis of ``n``."""
         n, m = self.n, self.obstacles.num
@@ -354,20 +374,21 @@ class Swarm:
                     times.append(t_a[i] + FIT_TIMES)
                 slots.append((i, j, unique[key]))
         if plans:
-            pos = sample_plans(plans, np.array(times))[0, :, :, :3]
+            pos = self._agent_stack(plans).sample(np.array(times))[0, :, :, :3]
             ii, jj, kk = np.array(slots).T
             agents[ii, jj] = pos[kk]
             agents_valid[ii, jj] = True
         agent_sizes = np.full((n, n, 3), self.cfg.drone_size)
 
         ctrl = fit_ctrl(np.concatenate([obst, agents], axis=1))
+        rot = yaw_rotations(yaw)  # every drone's frame f, shared by the three encoders
         obstacles, obstacles_mask = encode_slots(
-            ctrl[:, :m], obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles"
+            ctrl[:, :m], obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles", rot
         )
         agent_slots, agents_mask = encode_slots(
-            ctrl[:, m:], agents_valid, agent_sizes, p, yaw, max_agents, "agents"
+            ctrl[:, m:], agents_valid, agent_sizes, p, yaw, max_agents, "agents", rot
         )
-        own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due)
+        own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due, rot)
         return {
             "own": own,
             "obstacles": obstacles,

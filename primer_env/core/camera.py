@@ -27,7 +27,7 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     acc = np.atleast_2d(np.asarray(acc, dtype=float))
     yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
     xi = acc + np.array([0.0, 0.0, GRAVITY])
-    norm = np.linalg.norm(xi, axis=1, keepdims=True)
+    norm = np.sqrt(np.sum(xi * xi, axis=1, keepdims=True))
     zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
     a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
     # R_abc (the minimal rotation e_z -> zb, Rodrigues) has columns e_x - a w and e_y - b w with
@@ -35,9 +35,15 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     w = zb / np.maximum(1.0 + c, 1e-9)[:, None]
     w[:, 2] = 1.0
     cy, sy = np.cos(yaw), np.sin(yaw)
-    x = np.stack([cy, sy, np.zeros_like(cy)], axis=1) - (a * cy + b * sy)[:, None] * w
-    y = np.stack([-sy, cy, np.zeros_like(cy)], axis=1) - (b * cy - a * sy)[:, None] * w
-    rot = np.stack([x, y, zb], axis=2)
+    # The columns are written in place (cheaper than stacking for the env's many small batches).
+    rot = np.empty((len(zb), 3, 3))
+    np.multiply(-(a * cy + b * sy)[:, None], w, out=rot[:, :, 0])
+    rot[:, 0, 0] += cy
+    rot[:, 1, 0] += sy
+    np.multiply(-(b * cy - a * sy)[:, None], w, out=rot[:, :, 1])
+    rot[:, 0, 1] -= sy
+    rot[:, 1, 1] += cy
+    rot[:, :, 2] = zb
     flip = c < -1.0 + 1e-9
     if flip.any():  # thrust straight down: that chart is singular, flip about x (then the yaw)
         cf, sf = np.cos(yaw[flip]), np.sin(yaw[flip])

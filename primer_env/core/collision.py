@@ -71,13 +71,15 @@ def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBox
     pts = np.einsum("kai,ic->kac", _bezier_from_ctrl(pieces), traj.pos_ctrl)  # (k, 4, 3)
     k = len(pts)
     edges = traj.t0 + traj.duration * np.arange(k + 1) / k
-    end = traj.pos_ctrl[-1]
-    boxes = SweptBoxes(
-        np.append(edges[:-1], traj.t_end),
-        np.append(edges[1:], np.inf),
-        np.vstack([pts.min(axis=1), end]),
-        np.vstack([pts.max(axis=1), end]),
-    )
+    # Row k is the hover at the end point over [t_end, inf).
+    t_lo, t_hi = np.empty(k + 1), np.empty(k + 1)
+    t_lo[:k], t_lo[k] = edges[:-1], traj.t_end
+    t_hi[:k], t_hi[k] = edges[1:], np.inf
+    lo, hi = np.empty((k + 1, 3)), np.empty((k + 1, 3))
+    pts.min(axis=1, out=lo[:k])
+    pts.max(axis=1, out=hi[:k])
+    lo[k] = hi[k] = traj.pos_ctrl[-1]
+    boxes = SweptBoxes(t_lo, t_hi, lo, hi)
     cache[pieces] = boxes
     return boxes
 
@@ -165,7 +167,9 @@ def conflict(a: SweptBoxes, b: SweptBoxes, margin: ArrayLike) -> bool:
         return False
     if not isinstance(margin, np.ndarray) or margin.shape != (3,):
         margin = np.broadcast_to(np.asarray(margin, float), (3,))
-    # All pairs at once (the lists are short): meet in time, and on every axis in space.
-    meet = (a.t_lo[:, None] <= b.t_hi[None, :]) & (b.t_lo[None, :] <= a.t_hi[:, None])
-    meet &= np.all((a.lo[:, None] - margin <= b.hi[None]) & (b.lo[None] <= a.hi[:, None] + margin), axis=-1)
-    return bool(meet.any())
+    # All pairs at once (the lists are short) meet in time; only those are tested in space.
+    i, j = ((a.t_lo[:, None] <= b.t_hi) & (b.t_lo <= a.t_hi[:, None])).nonzero()
+    if len(i) == 0:
+        return False
+    space = (a.lo[i] - margin <= b.hi[j]) & (b.lo[j] <= a.hi[i] + margin)
+    return bool(space.all(axis=-1).any())

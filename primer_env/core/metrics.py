@@ -76,9 +76,9 @@ class DynamicLimits:
         """Translational and yaw violation flags for samples with a trailing axis of 3."""
         tol = 1.0 + VIOLATION_TOL
         transl = (
-            np.any(np.abs(v) > self.v * tol, axis=-1)
-            | np.any(np.abs(a) > self.a * tol, axis=-1)
-            | np.any(np.abs(j) > self.j * tol, axis=-1)
+            (np.abs(v) > self.v * tol).any(axis=-1)
+            | (np.abs(a) > self.a * tol).any(axis=-1)
+            | (np.abs(j) > self.j * tol).any(axis=-1)
         )
         return transl, np.abs(np.asarray(yaw_rate)) > self.yaw_rate * tol
 
@@ -155,8 +155,9 @@ class EpisodeMetrics:
         self.samples += k
         self.t_end = float(t[-1])
         self.final_pos = np.asarray(p)[-1]
-        self.transl_viol += np.sum(transl_violation, axis=0)
-        self.yaw_viol += np.sum(yaw_violation, axis=0)
+        # Array methods rather than np.sum & co.: the same reductions with less call overhead.
+        self.transl_viol += np.asarray(transl_violation).sum(axis=0)
+        self.yaw_viol += np.asarray(yaw_violation).sum(axis=0)
         in_range = np.asarray(in_range, bool)
         in_view = np.asarray(in_view, bool) & in_range
         self.range_count += in_range.sum(axis=0)
@@ -170,11 +171,12 @@ class EpisodeMetrics:
         self.run = runs[-1].astype(float)
         dt = self.dt
         a, j = np.asarray(a), np.asarray(j)
-        self.jerk_sq += dt * np.sum(j * j, axis=(0, 2))
-        self.yaw_acc_sq += dt * np.sum(np.square(yaw_acc), axis=0)
-        self.fov_int += dt * np.sum(fov_integrand, axis=0)
-        self.acc_abs += dt * np.sqrt(np.sum(a * a, axis=-1)).sum(axis=0)
-        self.jerk_abs += dt * np.sqrt(np.sum(j * j, axis=-1)).sum(axis=0)
+        jj = j * j
+        self.jerk_sq += dt * jj.sum(axis=(0, 2))
+        self.yaw_acc_sq += dt * np.square(yaw_acc).sum(axis=0)
+        self.fov_int += dt * np.asarray(fov_integrand).sum(axis=0)
+        self.acc_abs += dt * np.sqrt((a * a).sum(axis=-1)).sum(axis=0)
+        self.jerk_abs += dt * np.sqrt(jj.sum(axis=-1)).sum(axis=0)
         self.collisions_dd += int(collisions_dd)
         self.collisions_do += int(collisions_do)
 

@@ -64,10 +64,16 @@ class TrefoilObstacles:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         tau = t[:, None] / self.slower[None, :]
         o = self.offset[None, :]
-        x = self.scale[:, 0] / 6.0 * (np.sin(tau + o) + 2.0 * np.sin(2.0 * tau + o))
-        y = self.scale[:, 1] / 5.0 * (np.cos(tau + o) - 2.0 * np.cos(2.0 * tau + o))
-        z = self.scale[:, 2] / 2.0 * (-np.sin(3.0 * tau + o))
-        return np.stack([x, y, z], axis=-1) + self.center[None]
+        # One sine call for the three harmonics, one cosine call for the first two.
+        phase = np.stack([tau + o, 2.0 * tau + o, 3.0 * tau + o])
+        sin, cos = np.sin(phase), np.cos(phase[:2])
+        gain = self.scale / np.array([6.0, 5.0, 2.0])
+        out = np.empty((len(t), self.num, 3))
+        out[..., 0] = gain[:, 0] * (sin[0] + 2.0 * sin[1])
+        out[..., 1] = gain[:, 1] * (cos[0] - 2.0 * cos[1])
+        out[..., 2] = gain[:, 2] * (-sin[2])
+        out += self.center
+        return out
 
     def velocity(self, t: ArrayLike) -> FloatArray:
         """Box-centre velocities at times ``t``: shape ``(len(t), n, 3)``."""

@@ -207,8 +207,11 @@ class Perception:
         known = np.isfinite(t_last) & (t_now - t_last <= self.cfg.forget_after)
         safe_last = np.where(known, t_last, 0.0)
         s = np.minimum(times[:, None, :], safe_last[..., None] + self.cfg.extrapolate)
-        dt = s - safe_last[..., None]  # (nd, no, m)
-        pos = np.stack([np.ones_like(dt), dt, dt * dt], axis=-1) @ coeffs  # (nd, no, m, 3)
+        powers = np.empty((*s.shape, 3))  # 1, dt, dt^2 (filled in place: cheaper than stacking)
+        powers[..., 0] = 1.0
+        dt = np.subtract(s, safe_last[..., None], out=powers[..., 1])  # (nd, no, m)
+        np.multiply(dt, dt, out=powers[..., 2])
+        pos = powers @ coeffs  # (nd, no, m, 3)
         return known, np.where(known[..., None, None], pos, 0.0)
 
     def predict(

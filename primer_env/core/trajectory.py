@@ -140,6 +140,16 @@ def _inverse_powers(h: float) -> FloatArray:
     return np.array([1.0, inv, inv * inv, inv * inv * inv])
 
 
+def _powers(u: FloatArray) -> FloatArray:
+    """``u**0 .. u**3`` along a new last axis (filled in place: cheaper than stacking)."""
+    out = np.empty((*u.shape, 4))
+    out[..., 0] = 1.0
+    out[..., 1] = u
+    np.multiply(u, u, out=out[..., 2])
+    np.multiply(out[..., 2], u, out=out[..., 3])
+    return out
+
+
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
     pos_rhs = np.stack([state.p, state.v * duration, state.a * duration**2])
@@ -166,6 +176,9 @@ def yaw_rotation(yaw: float) -> FloatArray:
 def validate_action(action: ArrayLike, name: str = "action") -> FloatArray:
     """Return ``action`` as a float array, or raise ``ValueError`` naming what is accepted."""
     arr = np.asarray(action, dtype=float)
+    # Fast path for the common valid action: one reduction (a NaN or inf fails the comparison).
+    if arr.shape == (ACTION_DIM,) and np.abs(arr).max() <= 1.0 + _ACTION_TOL:
+        return arr
     if arr.shape != (ACTION_DIM,):
         raise ValueError(f"{name} must have shape ({ACTION_DIM},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -255,8 +268,7 @@ class Trajectory:
         tau = t - self.t0
         s = np.minimum(np.maximum(tau, 0.0), self.duration) * (NUM_SEG / self.duration)
         seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
-        u = s - seg
-        powers = np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)[:, None, :]
+        powers = _powers(s - seg)[:, None, :]
         out = (powers @ self._table[seg])[:, 0, :].reshape(len(t), 4, 4).transpose(1, 0, 2)
         out[1:] *= (tau < self.duration)[None, :, None]  # hover after the end
         return out
@@ -387,8 +399,7 @@ class PlanStack:
         tau = t - t0
         s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
         seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
-        u = s - seg
-        powers = np.stack([np.ones_like(u), u, u * u, u * u * u], axis=-1)[..., None, :]
+        powers = _powers(s - seg)[..., None, :]
         out = (powers @ self.table[which, seg])[..., 0, :]  # (n, k, 16)
         out = out.reshape(*t.shape, 4, 4).transpose(2, 0, 1, 3)
         out[1:] *= (tau < dur)[None, :, :, None]
