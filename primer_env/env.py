@@ -169,7 +169,7 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         checked = {a: validate_action(act, f"actions[{a!r}]") for a, act in actions.items()}
         for agent, action in checked.items():
             i = self._index[agent]
-            if not swarm.contexts[i].due:
+            if not swarm.due[i]:
                 continue
             reported = self._pending_times.get(agent)
             if cfg.latency_mode == "measured":
@@ -241,12 +241,12 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
 
     def _infos(self, result: StepResult | None) -> dict[str, dict[str, float]]:
         swarm = self.swarm
+        due, lookahead = swarm.due, swarm.t_a - swarm.t
         out = {}
         for agent in self.agents:
             i = self._index[agent]
-            ctx = swarm.contexts[i]
             out[agent] = {
-                "decision_due": float(ctx.due),
+                "decision_due": float(due[i]),
                 "plan_status": float(swarm.last_status[i]),
                 "in_fov": float(result.in_fov_count[i]) if result else 0.0,
                 "collision": float(result.collision[i]) if result else 0.0,
@@ -254,7 +254,7 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
                 "yaw_violation": float(result.yaw_violation[i]) if result else 0.0,
                 "compute_time": float(swarm.last_compute_time[i]),
                 "arrived": float(swarm.arrived[i]),
-                "lookahead": float(ctx.t_a - ctx.t_decision),
+                "lookahead": float(lookahead[i]),
                 "sim_time": float(swarm.t),
             }
         return out

@@ -91,6 +91,12 @@ def yaw_rotations(yaw: FloatArray) -> FloatArray:
     return rot
 
 
+def _clip_unit(x: FloatArray) -> FloatArray:
+    """``np.clip(x, -1, 1)`` in place (two ufunc calls: less overhead than ``np.clip``)."""
+    np.maximum(x, -1.0, out=x)
+    return np.minimum(x, 1.0, out=x)
+
+
 def encode_own(
     p: FloatArray,
     v: FloatArray,
@@ -113,14 +119,14 @@ def encode_own(
     np.subtract(goal, p, out=rows[:, 2])
     local = rows @ rot
     g = local[:, 2]
-    dist = np.sqrt(np.sum(g * g, axis=1, keepdims=True))
+    dist = np.sqrt((g * g).sum(axis=1, keepdims=True))
     own = np.empty((len(p), OWN_DIM))
     own[:, 0:3] = local[:, 0] / VEL_SCALE
     own[:, 3:6] = local[:, 1] / ACC_SCALE
     own[:, 6] = yaw_rate / YAW_RATE_SCALE
     own[:, 7:10] = g * (np.minimum(1.0, GOAL_SCALE / np.maximum(dist, 1e-12)) / GOAL_SCALE)
     own[:, 10] = due
-    return np.clip(own, -1.0, 1.0, out=own)
+    return _clip_unit(own)
 
 
 def encode_slots(
@@ -151,14 +157,14 @@ def encode_slots(
     n, k = valid.shape
     slots = np.zeros((n, max_slots, SLOT_DIM))
     mask = np.zeros((n, max_slots))
-    if k == 0 or not valid.any():
+    most = int(valid.sum(axis=1).max()) if k else 0
+    if most == 0:
         return slots, mask
-    counts = valid.sum(axis=1)
-    if counts.max() > max_slots:
-        raise ValueError(f"{counts.max()} {what} do not fit in {max_slots} observation slots")
+    if most > max_slots:
+        raise ValueError(f"{most} {what} do not fit in {max_slots} observation slots")
     rows = np.arange(n)[:, None]
     start = ctrl[:, :, 0] - p[:, None, :]  # the fitted position at the planning time
-    dist = np.where(valid, np.sqrt(np.sum(start * start, axis=-1)), np.inf)
+    dist = np.where(valid, np.sqrt((start * start).sum(axis=-1)), np.inf)
     order = np.argsort(dist, axis=1, kind="stable")[:, :max_slots]
     used = order.shape[1]
     keep = valid[rows, order]
@@ -170,4 +176,4 @@ def encode_slots(
     slots[:, :used, :30] = local.reshape(n, used, 30) * (keep[:, :, None] / POS_SCALE)
     slots[:, :used, 30:] = sizes[rows, order] * (keep[:, :, None] / BOX_SCALE)
     mask[:, :used] = keep
-    return np.clip(slots, -1.0, 1.0, out=slots), mask
+    return _clip_unit(slots), mask

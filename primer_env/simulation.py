@@ -111,9 +111,31 @@ class Swarm:
         self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
         self._stack: PlanStack | None = None
         self._agents_stack: PlanStack | None = None
-        self.contexts = self._contexts()
+        # Box sizes of every drone's obstacle and agent entries (constant over the episode).
+        self._slot_sizes = (
+            np.broadcast_to(self.obstacles.size, (self.n, self.obstacles.num, 3)),
+            np.full((self.n, self.n, 3), cfg.drone_size),
+        )
+        self._prepare_contexts()
 
     # -- decisions ---------------------------------------------------------------------------
+    @property
+    def contexts(self) -> list[DecisionContext]:
+        """Every drone's decision context now (objects built on first use after each step)."""
+        if self._context_list is None:
+            self._context_list = [self._context(i) for i in range(self.n)]
+        return self._context_list
+
+    @property
+    def due(self) -> NDArray[np.bool_]:
+        """Which drones are decision-due now (the contexts' ``due`` flags as an array)."""
+        return self._ctx_arrays[1]
+
+    @property
+    def t_a(self) -> FloatArray:
+        """Each drone's replanning point time (the contexts' ``t_a`` as an array)."""
+        return self._ctx_arrays[2]
+
     def decision_due(self, i: int) -> bool:
         return not self.decon[i].busy and not self.arrived[i] and self.steps >= self.wait_until[i]
 
@@ -131,32 +153,36 @@ class Swarm:
             self._stack = PlanStack(plans)
         return self._stack
 
-    def _contexts(self, samples: FloatArray | None = None) -> list[DecisionContext]:
-        """Decision contexts at the current time.
+    def _prepare_contexts(
+        self, samples: FloatArray | None = None, lookahead: FloatArray | None = None
+    ) -> None:
+        """Decision contexts at the current time, as arrays (:attr:`contexts` builds the objects).
 
         ``samples`` ``(4, n, 2, 4)``: each committed plan sampled now and at now + lookahead
-        (computed here when not given).
+        (computed here when not given), with ``lookahead`` the :meth:`_lookaheads` they used.
         """
-        lookahead = self._lookaheads()
+        if lookahead is None:
+            lookahead = self._lookaheads()
         if samples is None:
             times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
             samples = self._committed_stack().sample(times)
         due = np.array([self.decision_due(i) for i in range(self.n)], dtype=bool)
         at_a = samples[:, np.arange(self.n), due.astype(np.int64)]  # (4, n, 4): the state at A
-        # Array views of the contexts, for the batched observation.
+        # Array views of the contexts, for the batched observation and the infos.
         self._ctx_arrays = (at_a, due, self.t + lookahead * due)
-        out = []
-        for i in range(self.n):
-            raw = at_a[:, i]
-            state = FlatState(raw[0, :3], raw[1, :3], raw[2, :3], float(raw[0, 3]), float(raw[1, 3]))
-            out.append(DecisionContext(self.t, float(self._ctx_arrays[2][i]), state, bool(due[i])))
-        return out
+        self._context_list: list[DecisionContext] | None = None
+
+    def _context(self, i: int) -> DecisionContext:
+        at_a, due, t_a = self._ctx_arrays
+        raw = at_a[:, i]
+        state = FlatState(raw[0, :3], raw[1, :3], raw[2, :3], float(raw[0, 3]), float(raw[1, 3]))
+        return DecisionContext(self.t, float(t_a[i]), state, bool(due[i]))
 
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
-        ctx = self.contexts[i]
-        if not ctx.due:
+        if not self.due[i]:
             return False
+        ctx = self.contexts[i]
         traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
         self.decon[i].submit(traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
         self.last_latency[i] = latency
@@ -178,7 +204,8 @@ class Swarm:
         # The next replanning points A are sampled in the same batch (the last column).
         times = np.empty((self.n, k + 1))
         times[:, :k] = ts
-        times[:, k] = ts[-1] + self._lookaheads()
+        lookahead = self._lookaheads()  # no submits until the next step: valid for the contexts too
+        times[:, k] = ts[-1] + lookahead
         raw_all = self._committed_stack().sample(times)
         raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)
         p, v, a, j = raw[0, ..., :3], raw[1, ..., :3], raw[2, ..., :3], raw[3, ..., :3]
@@ -225,13 +252,13 @@ class Swarm:
         self.true_pos = true_pos[-1]
         self.rot = rot.reshape(k, n, 3, 3)[-1]
         self._share_tracks()
-        self.contexts = self._contexts(raw_all[:, :, k - 1 :])
+        self._prepare_contexts(raw_all[:, :, k - 1 :], lookahead)
         return StepResult(
             progress=dist_before - self._goal_distance(),
             arrived_now=arrived_now,
             collision=collision,
-            violation_frac=(transl | yawv).mean(axis=0),
-            fov_frac=(in_view & in_range).any(-1).mean(axis=0),
+            violation_frac=(transl | yawv).sum(axis=0) / k,
+            fov_frac=(in_view & in_range).any(-1).sum(axis=0) / k,
             in_fov_count=in_view[-1].sum(axis=-1),
             transl_violation=transl.any(axis=0),
             yaw_violation=yawv.any(axis=0),
@@ -257,10 +284,14 @@ class Swarm:
         if status in (PlanStatus.CONFLICT, PlanStatus.LATE) and self.cfg.backoff_steps:
             self.wait_until[i] = self.steps + 1 + self.rng.integers(0, self.cfg.backoff_steps + 1)
 
+    def _next_event(self) -> float:
+        """The earliest pending message arrival or deconfliction timer."""
+        return min(self.bus.next_arrival(), min([d.next_event_time() for d in self.decon]))
+
     def _run_events(self, ts: FloatArray) -> None:
         bus, decon = self.bus, self.decon
-        t_next = min(bus.next_arrival(), *(d.next_event_time() for d in decon))
-        for tk in ts:
+        t_next = self._next_event()
+        for tk in ts.tolist():  # Python floats: cheaper to compare than numpy scalars
             if t_next > tk:
                 continue
             # Drone by drone, delivering in between: a zero-delay message sent by one drone is
@@ -274,7 +305,7 @@ class Swarm:
                         self._set_status(i, status)
             if bus.next_arrival() <= tk:
                 self._deliver(tk)
-            t_next = min(bus.next_arrival(), *(d.next_event_time() for d in decon))
+            t_next = self._next_event()
 
     def _deliver(self, t: float) -> None:
         for receiver, msg in self.bus.pop_due(t):
@@ -358,9 +389,10 @@ class Swarm:
         p, yaw = at_a[0, :, :3], at_a[0, :, 3]
 
         obst_valid, obst = self.perception.predict_all(self.t, t_a[:, None] + FIT_TIMES, self.loc_error)
-        obst_sizes = np.broadcast_to(self.obstacles.size, (n, m, 3))
-
-        agents = np.zeros((n, n, len(FIT_TIMES), 3))
+        # Centre samples of the obstacles, then of the other drones, fitted in one product.
+        samples = np.zeros((n, m + n, len(FIT_TIMES), 3))
+        samples[:, :m] = obst
+        agents = samples[:, m:]
         agents_valid = np.zeros((n, n), dtype=bool)
         # Drones mostly share A and hold the same plans of the others: sample each pair once.
         unique: dict[tuple[int, float], int] = {}
@@ -378,9 +410,9 @@ class Swarm:
             ii, jj, kk = np.array(slots).T
             agents[ii, jj] = pos[kk]
             agents_valid[ii, jj] = True
-        agent_sizes = np.full((n, n, 3), self.cfg.drone_size)
+        obst_sizes, agent_sizes = self._slot_sizes
 
-        ctrl = fit_ctrl(np.concatenate([obst, agents], axis=1))
+        ctrl = fit_ctrl(samples)
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the three encoders
         obstacles, obstacles_mask = encode_slots(
             ctrl[:, :m], obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles", rot

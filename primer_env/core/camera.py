@@ -15,6 +15,8 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
+_G_VEC = np.array([0.0, 0.0, GRAVITY])
+_E_Z = np.array([0.0, 0.0, 1.0])
 
 
 def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
@@ -26,9 +28,9 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     """
     acc = np.atleast_2d(np.asarray(acc, dtype=float))
     yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
-    xi = acc + np.array([0.0, 0.0, GRAVITY])
-    norm = np.sqrt(np.sum(xi * xi, axis=1, keepdims=True))
-    zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), np.array([0.0, 0.0, 1.0]))
+    xi = acc + _G_VEC
+    norm = np.sqrt((xi * xi).sum(axis=1, keepdims=True))
+    zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), _E_Z)
     a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
     # R_abc (the minimal rotation e_z -> zb, Rodrigues) has columns e_x - a w and e_y - b w with
     # w = (a, b, 0) / (1 + c) + e_z; the heading then rotates them by the yaw in their plane.
@@ -98,7 +100,7 @@ class Camera:
         rel = _points(points, len(cam_pos)) - cam_pos[:, None, :]
         body = rel @ rot  # rows R^T (P - p)
         x = body[..., 0]
-        dist = np.sqrt(np.sum(rel * rel, axis=-1))
+        dist = np.sqrt((rel * rel).sum(axis=-1))
         in_range = dist <= self.depth
         inside = (np.abs(body[..., 1]) <= self.tan_half_x * x) & (np.abs(body[..., 2]) <= self.tan_half_y * x)
         return (x > 0.0) & inside & in_range, in_range, x / np.maximum(dist, 1e-9)

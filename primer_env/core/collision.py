@@ -59,7 +59,10 @@ class SweptBoxes:
     @staticmethod
     def concat(parts: list[SweptBoxes]) -> SweptBoxes:
         return SweptBoxes(
-            *(np.concatenate([getattr(p, f) for p in parts]) for f in ("t_lo", "t_hi", "lo", "hi"))
+            np.concatenate([p.t_lo for p in parts]),
+            np.concatenate([p.t_hi for p in parts]),
+            np.concatenate([p.lo for p in parts]),
+            np.concatenate([p.hi for p in parts]),
         )
 
 
@@ -115,7 +118,15 @@ def plan_bounds(plan: Plan) -> Bounds:
 
 def bounds_meet(a: Bounds, b: Bounds, margin: tuple[float, float, float]) -> bool:
     """False when two bounding boxes are apart by more than ``margin`` on some axis."""
-    return all(a[i] - margin[i] <= b[i + 3] and b[i] <= a[i + 3] + margin[i] for i in range(3))
+    # Written out: this runs for every received plan in every check.
+    return (
+        a[0] - margin[0] <= b[3]
+        and b[0] <= a[3] + margin[0]
+        and a[1] - margin[1] <= b[4]
+        and b[1] <= a[4] + margin[1]
+        and a[2] - margin[2] <= b[5]
+        and b[2] <= a[5] + margin[2]
+    )
 
 
 @functools.cache
@@ -137,11 +148,31 @@ def plan_boxes(plan: Plan, t_from: float = -np.inf, pieces: int = DEFAULT_PIECES
     """
     cache = plan.__dict__.setdefault("_swept_boxes", {})
     if pieces not in cache:
-        cache[pieces] = SweptBoxes.concat(
-            [trajectory_boxes(traj, pieces).clip(start, stop) for traj, start, stop in plan.piece_windows()]
-        )
+        cache[pieces] = _windowed_boxes(plan, pieces)
     boxes = cache[pieces]
     return boxes if t_from == -np.inf else boxes.clip(t_from)
+
+
+def _windowed_boxes(plan: Plan, pieces: int) -> SweptBoxes:
+    """Every piece's boxes clipped to its flown window, as one list.
+
+    Equal to concatenating ``trajectory_boxes(piece).clip(start, stop)`` piece by piece, with
+    the clipping done once for all pieces (fewer small array operations).
+    """
+    parts = [trajectory_boxes(traj, pieces) for traj in plan.pieces]
+    if len(parts) == 1:
+        return parts[0].clip(plan.switch_times[0])
+    allb = SweptBoxes.concat(parts)
+    counts = [len(p) for p in parts]
+    start = np.repeat(plan.switch_times, counts)
+    stop = np.repeat([*plan.switch_times[1:], np.inf], counts)
+    keep = (allb.t_hi >= start) & (allb.t_lo <= stop)
+    return SweptBoxes(
+        np.maximum(allb.t_lo[keep], start[keep]),
+        np.minimum(allb.t_hi[keep], stop[keep]),
+        allb.lo[keep],
+        allb.hi[keep],
+    )
 
 
 def obstacle_boxes(

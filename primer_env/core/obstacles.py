@@ -65,7 +65,9 @@ class TrefoilObstacles:
         tau = t[:, None] / self.slower[None, :]
         o = self.offset[None, :]
         # One sine call for the three harmonics, one cosine call for the first two.
-        phase = np.stack([tau + o, 2.0 * tau + o, 3.0 * tau + o])
+        phase = np.empty((3, *tau.shape))
+        for h in range(3):
+            np.add((h + 1.0) * tau, o, out=phase[h])
         sin, cos = np.sin(phase), np.cos(phase[:2])
         gain = self.scale / np.array([6.0, 5.0, 2.0])
         out = np.empty((len(t), self.num, 3))

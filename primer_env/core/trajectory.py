@@ -152,7 +152,7 @@ def _powers(u: FloatArray) -> FloatArray:
 
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
-    pos_rhs = np.stack([state.p, state.v * duration, state.a * duration**2])
+    pos_rhs = np.array([state.p, state.v * duration, state.a * duration**2])
     q = start_inverse(POS_DEGREE, 2) @ pos_rhs
     yaw_rhs = np.array([state.yaw, state.yaw_rate * duration])
     y = start_inverse(YAW_DEGREE, 1) @ yaw_rhs
@@ -383,7 +383,7 @@ class PlanStack:
         self.t0 = np.array([p.t0 for p in pieces])
         self.duration = np.array([p.duration for p in pieces])
         # (P, NUM_SEG, power, nu * 4 + column): one batched matmul with the powers of u.
-        self.table = np.stack([p._table for p in pieces])
+        self.table = np.array([p._table for p in pieces])
 
     def matches(self, plans: list[Plan]) -> bool:
         return len(plans) == len(self.plans) and all(a is b for a, b in zip(plans, self.plans, strict=True))
@@ -393,7 +393,7 @@ class PlanStack:
         t = np.asarray(t, dtype=float)
         which = self.first[:, None]  # one piece per plan: broadcasts over the times
         if self.multi:
-            flown = np.sum(t[:, :, None] >= self.switches[:, None, 1:], axis=-1)
+            flown = (t[:, :, None] >= self.switches[:, None, 1:]).sum(axis=-1)
             which = which + flown
         t0, dur = self.t0[which], self.duration[which]
         tau = t - t0
