@@ -154,26 +154,56 @@ def encode_slots(
         ``slots`` ``(n, max_slots, 33)`` and ``mask`` ``(n, max_slots)``. Entries are sorted by
         the distance from A of their (fitted) position at the planning time, nearest first.
     """
-    n, k = valid.shape
-    slots = np.zeros((n, max_slots, SLOT_DIM))
-    mask = np.zeros((n, max_slots))
-    most = int(valid.sum(axis=1).max()) if k else 0
-    if most == 0:
-        return slots, mask
-    if most > max_slots:
-        raise ValueError(f"{most} {what} do not fit in {max_slots} observation slots")
+    if rot is None:
+        rot = yaw_rotations(yaw)
+    return encode_slot_groups(ctrl, valid, sizes, p, rot, [(valid.shape[1], max_slots, what)])[0]
+
+
+def encode_slot_groups(
+    ctrl: FloatArray,
+    valid: NDArray[np.bool_],
+    sizes: FloatArray,
+    p: FloatArray,
+    rot: FloatArray,
+    groups: list[tuple[int, int, str]],
+) -> list[tuple[FloatArray, FloatArray]]:
+    """:func:`encode_slots` for consecutive groups of the ``k`` entries (obstacles, then agents).
+
+    ``groups`` holds ``(count, max_slots, what)`` per group, in order; the counts sum to ``k``.
+    Each group is sorted and padded on its own, as :func:`encode_slots` would; the geometry of
+    all groups is computed in one batch. Returns ``(slots, mask)`` per group.
+    """
+    n = len(valid)
     rows = np.arange(n)[:, None]
     start = ctrl[:, :, 0] - p[:, None, :]  # the fitted position at the planning time
     dist = np.where(valid, np.sqrt((start * start).sum(axis=-1)), np.inf)
-    order = np.argsort(dist, axis=1, kind="stable")[:, :max_slots]
-    used = order.shape[1]
+    out, orders, first = [], [], 0
+    for count, max_slots, what in groups:
+        out.append((np.zeros((n, max_slots, SLOT_DIM)), np.zeros((n, max_slots))))
+        group = slice(first, first + count)
+        most = int(valid[:, group].sum(axis=1).max()) if count else 0
+        if most > max_slots:
+            raise ValueError(f"{most} {what} do not fit in {max_slots} observation slots")
+        if most:
+            orders.append(np.argsort(dist[:, group], axis=1, kind="stable")[:, :max_slots] + first)
+        else:
+            orders.append(np.zeros((n, 0), dtype=np.int64))  # nothing known: all padding
+        first += count
+    order = np.concatenate(orders, axis=1)
+    if order.shape[1] == 0:
+        return out
     keep = valid[rows, order]
     # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
     # moving the control points into frame f equals fitting in frame f.
-    if rot is None:
-        rot = yaw_rotations(yaw)
     local = (ctrl[rows, order] - p[:, None, None, :]) @ rot[:, None]
-    slots[:, :used, :30] = local.reshape(n, used, 30) * (keep[:, :, None] / POS_SCALE)
-    slots[:, :used, 30:] = sizes[rows, order] * (keep[:, :, None] / BOX_SCALE)
-    mask[:, :used] = keep
-    return _clip_unit(slots), mask
+    ctrl_part = _clip_unit(local.reshape(n, -1, 30) * (keep[:, :, None] / POS_SCALE))
+    size_part = _clip_unit(sizes[rows, order] * (keep[:, :, None] / BOX_SCALE))
+    col = 0
+    for (slots, mask), group_order in zip(out, orders, strict=True):
+        used = group_order.shape[1]
+        cols = slice(col, col + used)
+        slots[:, :used, :30] = ctrl_part[:, cols]
+        slots[:, :used, 30:] = size_part[:, cols]
+        mask[:, :used] = keep[:, cols]
+        col += used
+    return out

@@ -26,7 +26,7 @@ from primer_env.core.deconfliction import Deconflictor, PlanStatus
 from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
-from primer_env.observation import FIT_TIMES, encode_own, encode_slots, fit_ctrl, yaw_rotations
+from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
 from primer_env.scenarios import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -111,10 +111,13 @@ class Swarm:
         self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
         self._stack: PlanStack | None = None
         self._agents_stack: PlanStack | None = None
-        # Box sizes of every drone's obstacle and agent entries (constant over the episode).
-        self._slot_sizes = (
-            np.broadcast_to(self.obstacles.size, (self.n, self.obstacles.num, 3)),
-            np.full((self.n, self.n, 3), cfg.drone_size),
+        # Box sizes of every drone's obstacle, then agent entries (constant over the episode).
+        self._slot_sizes = np.concatenate(
+            [
+                np.broadcast_to(self.obstacles.size, (self.n, self.obstacles.num, 3)),
+                np.full((self.n, self.n, 3), cfg.drone_size),
+            ],
+            axis=1,
         )
         self._prepare_contexts()
 
@@ -388,12 +391,13 @@ class Swarm:
         at_a, due, t_a = self._ctx_arrays
         p, yaw = at_a[0, :, :3], at_a[0, :, 3]
 
-        obst_valid, obst = self.perception.predict_all(self.t, t_a[:, None] + FIT_TIMES, self.loc_error)
-        # Centre samples of the obstacles, then of the other drones, fitted in one product.
+        # Entries of the obstacles, then of the other drones: fitted and encoded in one batch.
         samples = np.zeros((n, m + n, len(FIT_TIMES), 3))
-        samples[:, :m] = obst
-        agents = samples[:, m:]
-        agents_valid = np.zeros((n, n), dtype=bool)
+        valid = np.zeros((n, m + n), dtype=bool)
+        valid[:, :m], samples[:, :m] = self.perception.predict_all(
+            self.t, t_a[:, None] + FIT_TIMES, self.loc_error
+        )
+        agents, agents_valid = samples[:, m:], valid[:, m:]
         # Drones mostly share A and hold the same plans of the others: sample each pair once.
         unique: dict[tuple[int, float], int] = {}
         plans, times, slots = [], [], []
@@ -406,19 +410,14 @@ class Swarm:
                     times.append(t_a[i] + FIT_TIMES)
                 slots.append((i, j, unique[key]))
         if plans:
-            pos = self._agent_stack(plans).sample(np.array(times))[0, :, :, :3]
+            pos = self._agent_stack(plans).sample(np.array(times), orders=1)[0, :, :, :3]
             ii, jj, kk = np.array(slots).T
             agents[ii, jj] = pos[kk]
             agents_valid[ii, jj] = True
-        obst_sizes, agent_sizes = self._slot_sizes
-
-        ctrl = fit_ctrl(samples)
-        rot = yaw_rotations(yaw)  # every drone's frame f, shared by the three encoders
-        obstacles, obstacles_mask = encode_slots(
-            ctrl[:, :m], obst_valid, obst_sizes, p, yaw, max_obstacles, "obstacles", rot
-        )
-        agent_slots, agents_mask = encode_slots(
-            ctrl[:, m:], agents_valid, agent_sizes, p, yaw, max_agents, "agents", rot
+        rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
+        groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
+        (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(
+            fit_ctrl(samples), valid, self._slot_sizes, p, rot, groups
         )
         own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due, rot)
         return {

@@ -9,12 +9,14 @@ With ``tau = t / slower``::
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
+_HARMONICS = np.array([1.0, 2.0, 3.0])[:, None, None]  # multiples of tau in the knot's terms
 
 
 @dataclass(frozen=True)
@@ -55,6 +57,11 @@ class TrefoilObstacles:
         if np.any(self.size <= 0):
             raise ValueError("size must be > 0 on every axis")
 
+    @functools.cached_property
+    def _gain(self) -> FloatArray:
+        """The per-axis amplitudes ``(sx / 6, sy / 5, sz / 2)``, shape ``(n, 3)``."""
+        return self.scale / np.array([6.0, 5.0, 2.0])
+
     @property
     def num(self) -> int:
         return len(self.center)
@@ -65,11 +72,9 @@ class TrefoilObstacles:
         tau = t[:, None] / self.slower[None, :]
         o = self.offset[None, :]
         # One sine call for the three harmonics, one cosine call for the first two.
-        phase = np.empty((3, *tau.shape))
-        for h in range(3):
-            np.add((h + 1.0) * tau, o, out=phase[h])
+        phase = tau * _HARMONICS + o
         sin, cos = np.sin(phase), np.cos(phase[:2])
-        gain = self.scale / np.array([6.0, 5.0, 2.0])
+        gain = self._gain
         out = np.empty((len(t), self.num, 3))
         out[..., 0] = gain[:, 0] * (sin[0] + 2.0 * sin[1])
         out[..., 1] = gain[:, 1] * (cos[0] - 2.0 * cos[1])

@@ -388,8 +388,11 @@ class PlanStack:
     def matches(self, plans: list[Plan]) -> bool:
         return len(plans) == len(self.plans) and all(a is b for a, b in zip(plans, self.plans, strict=True))
 
-    def sample(self, t: ArrayLike) -> FloatArray:
-        """Raw samples ``(4, n, k, 4)`` (see :meth:`Trajectory.raw_samples`) at times ``(n, k)``."""
+    def sample(self, t: ArrayLike, orders: int = 4) -> FloatArray:
+        """Raw samples ``(orders, n, k, 4)`` (see :meth:`Trajectory.raw_samples`) at times ``(n, k)``.
+
+        ``orders`` < 4 computes only the first derivative orders (1: positions and yaw only).
+        """
         t = np.asarray(t, dtype=float)
         which = self.first[:, None]  # one piece per plan: broadcasts over the times
         if self.multi:
@@ -400,8 +403,9 @@ class PlanStack:
         s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
         seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
         powers = _powers(s - seg)[..., None, :]
-        out = (powers @ self.table[which, seg])[..., 0, :]  # (n, k, 16)
-        out = out.reshape(*t.shape, 4, 4).transpose(2, 0, 1, 3)
+        table = self.table if orders == 4 else self.table[..., : 4 * orders]
+        out = (powers @ table[which, seg])[..., 0, :]  # (n, k, 4 * orders)
+        out = out.reshape(*t.shape, orders, 4).transpose(2, 0, 1, 3)
         out[1:] *= (tau < dur)[None, :, :, None]
         return out
 
