@@ -98,7 +98,9 @@ class Swarm:
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
         # Constants of the per-step overlap test (a drone never collides with itself).
         self._not_self = ~np.eye(self.n, dtype=bool)
-        self._reach = (cfg.drone_size + self.obstacles.size) / 2.0  # (m, 3): centre gap per axis
+        self._reach = np.concatenate(  # (n + m, 3): the centre gap per axis that overlaps
+            [np.full((self.n, 3), cfg.drone_size), (cfg.drone_size + self.obstacles.size) / 2.0]
+        )
         self.loc_error = np.zeros((self.n, 3))
         self._free_walk = np.zeros((self.n, 3))
         self.true_pos = scenario.starts.copy()
@@ -185,7 +187,7 @@ class Swarm:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
         if not self.due[i]:
             return False
-        ctx = self.contexts[i]
+        ctx = self._context(i) if self._context_list is None else self._context_list[i]
         traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
         self.decon[i].submit(traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
         self.last_latency[i] = latency
@@ -276,10 +278,10 @@ class Swarm:
         self, true_pos: FloatArray, obs_pos: FloatArray
     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
         """Box overlaps at every substep: drone-drone ``(k, n, n)`` and drone-obstacle ``(k, n, m)``."""
-        dd = (np.abs(true_pos[:, :, None] - true_pos[:, None]) < self.cfg.drone_size).all(axis=-1)
-        dd &= self._not_self
-        do = (np.abs(true_pos[:, :, None] - obs_pos[:, None]) < self._reach).all(axis=-1)
-        return dd, do
+        # Drones and obstacles as one list of boxes: one test against every other box.
+        others = np.concatenate([true_pos, obs_pos], axis=1)  # (k, n + m, 3)
+        overlap = (np.abs(true_pos[:, :, None] - others[:, None]) < self._reach).all(axis=-1)
+        return overlap[..., : self.n] & self._not_self, overlap[..., self.n :]
 
     def _set_status(self, i: int, status: PlanStatus) -> None:
         self.last_status[i] = int(status)
@@ -400,17 +402,18 @@ class Swarm:
         agents, agents_valid = samples[:, m:], valid[:, m:]
         # Drones mostly share A and hold the same plans of the others: sample each pair once.
         unique: dict[tuple[int, float], int] = {}
-        plans, times, slots = [], [], []
-        for i in range(n):
+        plans, sampled_by, slots = [], [], []
+        for i, t_i in enumerate(t_a.tolist()):
             for j, (_, msg) in self.decon[i].received.items():
-                key = (id(msg.committed), float(t_a[i]))
+                key = (id(msg.committed), t_i)
                 if key not in unique:
                     unique[key] = len(plans)
                     plans.append(msg.committed)
-                    times.append(t_a[i] + FIT_TIMES)
+                    sampled_by.append(i)
                 slots.append((i, j, unique[key]))
         if plans:
-            pos = self._agent_stack(plans).sample(np.array(times), orders=1)[0, :, :, :3]
+            times = t_a[sampled_by][:, None] + FIT_TIMES
+            pos = self._agent_stack(plans).sample(times, orders=1)[0, :, :, :3]
             ii, jj, kk = np.array(slots).T
             agents[ii, jj] = pos[kk]
             agents_valid[ii, jj] = True

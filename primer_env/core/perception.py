@@ -26,6 +26,8 @@ from primer_env.core.obstacles import TrefoilObstacles
 
 FloatArray = NDArray[np.float64]
 PERCEPTION_MODES = ("tracking", "oracle")
+_POWERS = np.arange(3)  # polynomial powers of the fits (degree at most 2)
+_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -152,14 +154,18 @@ class Perception:
         dt = self.hist_t[d, o] - t_last[:, None]  # (k, W); -inf where empty
         use = dt >= -self.cfg.window
         # The degree is capped by the number of distinct detection times (repeats add no rank).
-        distinct = np.maximum(np.sum(self.hist_new[d, o] & use, axis=1), 1)
+        distinct = np.maximum((self.hist_new[d, o] & use).sum(axis=1), 1)
         degree = np.minimum(self.cfg.poly_degree, distinct - 1)  # (k,)
-        active = np.arange(3)[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
+        active = _POWERS[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
         dt = np.where(use, dt, 0.0)
         weight = use.astype(float)
-        vander = np.stack([weight, dt * weight, dt * dt * weight], axis=-1) * active[:, None, :]  # (k, W, 3)
+        vander = np.empty((*dt.shape, 3))  # (k, W, 3): weighted 1, dt, dt^2 (filled in place)
+        vander[..., 0] = weight
+        np.multiply(dt, weight, out=vander[..., 1])
+        np.multiply(dt * dt, weight, out=vander[..., 2])
+        vander *= active[:, None, :]
         vt = vander.transpose(0, 2, 1)
-        normal = vt @ vander + np.eye(3) * ~active[:, :, None]  # unused coefficients: pinned to zero
+        normal = vt @ vander + _EYE3 * ~active[:, :, None]  # unused coefficients: pinned to zero
         rhs = vt @ (self.hist_p[d, o] * weight[:, :, None])
         self.coeffs[d, o] = np.linalg.solve(normal, rhs)
         self._dirty[d, o] = False

@@ -150,12 +150,15 @@ def _powers(u: FloatArray) -> FloatArray:
     return out
 
 
+_START_POS = start_inverse(POS_DEGREE, 2)
+_START_YAW = start_inverse(YAW_DEGREE, 1)
+
+
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
     pos_rhs = np.array([state.p, state.v * duration, state.a * duration**2])
-    q = start_inverse(POS_DEGREE, 2) @ pos_rhs
-    yaw_rhs = np.array([state.yaw, state.yaw_rate * duration])
-    y = start_inverse(YAW_DEGREE, 1) @ yaw_rhs
+    q = _START_POS @ pos_rhs
+    y = _START_YAW @ np.array([state.yaw, state.yaw_rate * duration])
     return q, y
 
 
@@ -242,10 +245,15 @@ class Trajectory:
         duration = duration_from_action(a[21])
         q_start, y_start = start_ctrl(state, duration)
         free_f = a[:15].reshape(NUM_FREE_POS, 3) * POS_SCALE
-        free_w = free_f @ yaw_rotation(state.yaw).T + state.p
-        pos = np.vstack([q_start, free_w, free_w[-1], free_w[-1]])
-        yaw_free = state.yaw + a[15:21] * YAW_SCALE
-        yaw = np.concatenate([y_start, yaw_free, yaw_free[-1:]])
+        # Filled in place: q0..q2 from the state, q3..q7 free, q8 = q9 = q7 (at rest).
+        pos = np.empty((NUM_POS_CTRL, 3))
+        pos[:3] = q_start
+        np.add(free_f @ yaw_rotation(state.yaw).T, state.p, out=pos[FREE_POS])
+        pos[8:] = pos[7]
+        yaw = np.empty(NUM_YAW_CTRL)  # y0, y1 from the state, y2..y7 free, y8 = y7
+        yaw[:2] = y_start
+        np.add(state.yaw, a[15:21] * YAW_SCALE, out=yaw[FREE_YAW])
+        yaw[8] = yaw[7]
         return Trajectory(pos, yaw, duration, t0)
 
     def to_action(self, state: FlatState) -> FloatArray:
