@@ -213,7 +213,7 @@ class Swarm:
         times[:, k] = ts[-1] + lookahead
         raw_all = self._committed_stack().sample(times)
         raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)
-        p, v, a, j = raw[0, ..., :3], raw[1, ..., :3], raw[2, ..., :3], raw[3, ..., :3]
+        p, a, j = raw[0, ..., :3], raw[2, ..., :3], raw[3, ..., :3]  # raw[1:]: v, a, j stacked
         yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
         err = self._drift_errors(k)  # (k, n, 3)
         true_pos = p - err
@@ -235,7 +235,7 @@ class Swarm:
         dd, do = self._overlaps(true_pos, obs_pos)
         collision = dd.any(axis=(0, 2)) | do.any(axis=(0, 2))
 
-        transl, yawv = self.limits.violations(v, a, j, yaw_rate)
+        transl, yawv = self.limits.stacked_violations(raw[1:, ..., :3], yaw_rate)
         self.metrics.record(
             ts,
             true_pos,

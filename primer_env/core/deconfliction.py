@@ -188,7 +188,8 @@ class Deconflictor:
             return False
         if self._candidate_boxes is None:
             self._candidate_boxes = trajectory_boxes(self._new)
-        return conflict(self._candidate_boxes, SweptBoxes.concat(others), self.margin)
+        boxes = others[0] if len(others) == 1 else SweptBoxes.concat(others)
+        return conflict(self._candidate_boxes, boxes, self.margin)
 
     def _revert(self, t: float, bus: MessageBus, status: PlanStatus = PlanStatus.CONFLICT) -> PlanStatus:
         """Drop the published candidate and tell the others, so they stop avoiding it."""

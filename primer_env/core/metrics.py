@@ -74,12 +74,17 @@ class DynamicLimits:
         self, v: ArrayLike, a: ArrayLike, j: ArrayLike, yaw_rate: ArrayLike
     ) -> tuple[np.ndarray, np.ndarray]:
         """Translational and yaw violation flags for samples with a trailing axis of 3."""
+        return self.stacked_violations(np.stack([v, a, j]), yaw_rate)
+
+    def stacked_violations(self, vaj: ArrayLike, yaw_rate: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`violations` of v, a and j stacked on a leading axis, ``(3, ..., 3)``.
+
+        One comparison for the three (the simulation has them stacked already).
+        """
+        vaj = np.asarray(vaj)
         tol = 1.0 + VIOLATION_TOL
-        transl = (
-            (np.abs(v) > self.v * tol).any(axis=-1)
-            | (np.abs(a) > self.a * tol).any(axis=-1)
-            | (np.abs(j) > self.j * tol).any(axis=-1)
-        )
+        limits = np.array([self.v * tol, self.a * tol, self.j * tol]).reshape(3, *[1] * (vaj.ndim - 1))
+        transl = (np.abs(vaj) > limits).any(axis=(0, -1))
         return transl, np.abs(np.asarray(yaw_rate)) > self.yaw_rate * tol
 
 

@@ -22,6 +22,7 @@ about z by the drone's yaw there.
 from __future__ import annotations
 
 import functools
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -382,12 +383,13 @@ class PlanStack:
         self.plans = tuple(plans)
         pieces = [piece for plan in plans for piece in plan.pieces]
         counts = [len(plan.pieces) for plan in plans]
-        self.first = np.cumsum([0, *counts[:-1]])
+        self.first = np.array([0, *itertools.accumulate(counts[:-1])])
         # Switch times padded with +inf: the piece flown at t is the number of switches <= t.
-        self.switches = np.full((len(plans), max(counts)), np.inf)
-        for i, plan in enumerate(plans):
-            self.switches[i, : counts[i]] = plan.switch_times
-        self.multi = max(counts) > 1
+        width = max(counts)
+        self.switches = np.array(
+            [[*plan.switch_times, *[np.inf] * (width - len(plan.pieces))] for plan in plans]
+        )
+        self.multi = width > 1
         self.t0 = np.array([p.t0 for p in pieces])
         self.duration = np.array([p.duration for p in pieces])
         # (P, NUM_SEG, power, nu * 4 + column): one batched matmul with the powers of u.
