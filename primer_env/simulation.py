@@ -103,6 +103,7 @@ class Swarm:
         )
         self.loc_error = np.zeros((self.n, 3))
         self._free_walk = np.zeros((self.n, 3))
+        self._walk_sigma = cfg.loc_error_sigma * np.sqrt(cfg.sim_dt)  # per simulation step
         self.true_pos = scenario.starts.copy()
         self.rot = attitude_from_flat(np.zeros((self.n, 3)), scenario.start_yaw)
         self.arrived = np.zeros(self.n, dtype=bool)
@@ -330,7 +331,7 @@ class Swarm:
         bound = self.cfg.loc_error_bound
         if bound == 0.0:
             return np.zeros((k, self.n, 3))
-        steps = self.rng.normal(0.0, self.cfg.loc_error_sigma * np.sqrt(self.cfg.sim_dt), (k, self.n, 3))
+        steps = self.rng.normal(0.0, self._walk_sigma, (k, self.n, 3))
         free = self._free_walk + np.cumsum(steps, axis=0)
         self._free_walk = free[-1]
         y = np.mod(free + bound, 4.0 * bound)

@@ -8,6 +8,7 @@ body x axis; an obstacle is *in view* when its centre lies inside the pinhole fr
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,11 +83,11 @@ class Camera:
         if not self.depth > 0:
             raise ValueError(f"depth must be > 0 m, got {self.depth}")
 
-    @property
+    @functools.cached_property
     def tan_half_x(self) -> float:
         return float(np.tan(np.deg2rad(self.fov_x_deg) / 2.0))
 
-    @property
+    @functools.cached_property
     def tan_half_y(self) -> float:
         return float(np.tan(np.deg2rad(self.fov_y_deg) / 2.0))
 

@@ -11,6 +11,7 @@ this cost on the executed trajectory; the experts minimize its symbolic twin.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -54,11 +55,17 @@ def cos_off_axis(rot: ArrayLike, cam_pos: ArrayLike, points: ArrayLike) -> Float
 
 def fov_rate(cos_angle: ArrayLike, fov_x_deg: float, mask: ArrayLike | None = None) -> FloatArray:
     """``sum_i f_i^3`` over the last axis (obstacles), optionally masked; the FOV integrand."""
-    f = np.cos(np.deg2rad(fov_x_deg) / 2.0) - np.asarray(cos_angle, float)
+    f = _cos_half_angle(float(fov_x_deg)) - np.asarray(cos_angle, float)
     f3 = f**3
     if mask is not None:
         f3 = np.where(mask, f3, 0.0)
     return f3.sum(axis=-1)
+
+
+@functools.lru_cache(maxsize=8)
+def _cos_half_angle(fov_deg: float) -> float:
+    """``cos(fov / 2)`` (computed once per field of view: the env asks at every step)."""
+    return float(np.cos(np.deg2rad(fov_deg) / 2.0))
 
 
 def total_cost(
