@@ -126,7 +126,11 @@ def _central_difference(spline, t, nu, h):
         return (f(t + h) - f(t - h)) / (2 * h)
     if nu == 2:
         return (f(t + h) - 2 * f(t) + f(t - h)) / h**2
-    return (f(t + 2 * h) - 2 * f(t + h) + 2 * f(t - h) - f(t - 2 * h)) / (2 * h**3)
+    # The O(h^4) stencil: its error term has the 7th derivative, zero for degree <= 6, so it is
+    # exact for every spline drawn here (the 4-point one is off by h^2 f^(5) / 4 at degree 5).
+    return (
+        -f(t + 3 * h) + 8 * f(t + 2 * h) - 13 * f(t + h) + 13 * f(t - h) - 8 * f(t - 2 * h) + f(t - 3 * h)
+    ) / (8 * h**3)
 
 
 @SETTINGS
@@ -134,8 +138,8 @@ def _central_difference(spline, t, nu, h):
 def test_derivatives_match_finite_differences(spline, nu, seed):
     rng = np.random.default_rng(seed)
     t = _times_inside_segments(spline, rng)
-    # The stencil (at most 2h) stays inside the segment; the third difference divides by h^3,
-    # so it takes a larger step against round-off (it is exact up to degree 4, O(h^2) beyond).
+    # The stencil (at most 3h) stays inside the segment; the third difference divides by h^3,
+    # so it takes a larger step against round-off (it is exact up to degree 6).
     h = (1e-3 if nu < 3 else 1e-2) * spline.h
     expected = _central_difference(spline, t, nu, h)
     scale = (1.0 + np.abs(spline.ctrl).max()) / spline.h**nu
