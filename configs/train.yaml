@@ -1,0 +1,24 @@
+# python -m primer_il.train [group=option ...] [key=value ...]
+# Groups: env/ (training episodes), expert/ (the labeling expert), policy/, dagger/, executor/.
+defaults:
+  - train_schema
+  - env: single_trefoil
+  - expert: parm_star
+  - policy: primer
+  - dagger: default
+  - executor: process
+  - _self_
+
+seed: 0
+torch_threads: 2       # torch threads in the main process (training, the student's forward)
+eval_env:              # held-out evaluation after every round (seeds from dagger.eval_seed)
+  scenario: single_trefoil
+
+hydra:
+  run:
+    dir: runs/${now:%Y-%m-%d}/${now:%H-%M-%S}
+  sweep:
+    dir: runs/multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

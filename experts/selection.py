@@ -1,0 +1,188 @@
+"""Score candidate trajectories on one observation and pick the best: the shared selection function.
+
+A planner that proposes several trajectories (the student's K outputs, or any list of actions)
+needs one rule to choose among them. This module evaluates, in NumPy and for all candidates at
+once, what the expert optimizes (DESIGN section 9) on samples of each candidate in frame f:
+
+    cost      = c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T + c_fov * int sum_i f_i^3
+    collision = sum over samples and known obstacles / agents of the box penetration depth (m)
+    violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
+
+and ranks by ``score = cost + PENALTY * (collision + violation)``. The pick is the lowest score
+among the collision-free candidates, or the lowest score overall when none is collision-free.
+The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
+their predicted splines from the observation, held at the end of the 6 s horizon.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from experts.config import ExpertConfig
+from experts.scene import Scene, scene_from_observation
+from primer_env.core.bspline import BSpline, segment_matrices
+from primer_env.core.camera import attitude_from_flat
+from primer_env.core.cost import cos_off_axis, fov_rate
+from primer_env.core.trajectory import (
+    NUM_FREE_POS,
+    NUM_POS_CTRL,
+    NUM_SEG,
+    NUM_YAW_CTRL,
+    POS_DEGREE,
+    POS_SCALE,
+    T_MAX,
+    T_MIN,
+    YAW_DEGREE,
+    YAW_SCALE,
+    start_inverse,
+)
+from primer_env.observation import HORIZON
+
+FloatArray = NDArray[np.float64]
+#: Weight of one metre of penetration (or one unit of relative limit excess) against the cost.
+PENALTY = 1e4
+#: Samples per candidate over its duration (odd: Simpson's rule).
+NUM_SAMPLES = 25
+
+
+@dataclass(frozen=True)
+class Scores:
+    """Per-candidate evaluation, arrays of shape ``(k,)``; ``best`` is the chosen index."""
+
+    cost: FloatArray
+    collision: FloatArray
+    violation: FloatArray
+    score: FloatArray
+    best: int
+
+
+@functools.cache
+def _basis_tables() -> tuple[FloatArray, FloatArray]:
+    """Basis values of every derivative at the normalized sample times (duration-1 splines).
+
+    Position ``(4, NUM_SAMPLES, 10)`` (derivative orders 0..3), yaw ``(3, NUM_SAMPLES, 9)``.
+    Derivatives of a duration-T trajectory are these divided by ``T ** order``.
+    """
+    u = np.linspace(0.0, 1.0, NUM_SAMPLES)
+    pos = np.stack([_unit_basis(POS_DEGREE, NUM_POS_CTRL, u, nu) for nu in range(4)])
+    yaw = np.stack([_unit_basis(YAW_DEGREE, NUM_YAW_CTRL, u, nu) for nu in range(3)])
+    for arr in (pos, yaw):
+        arr.setflags(write=False)
+    return pos, yaw
+
+
+def _unit_basis(degree: int, n: int, u: FloatArray, nu: int) -> FloatArray:
+    unit = np.eye(n)
+    return np.stack([BSpline(unit[i], degree, 1.0)(u, nu) for i in range(n)], axis=1)
+
+
+@functools.cache
+def _simpson_weights() -> FloatArray:
+    w = np.ones(NUM_SAMPLES)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    w /= 3.0 * (NUM_SAMPLES - 1)  # times the duration gives dt-weighted quadrature
+    w.setflags(write=False)
+    return w
+
+
+def candidate_ctrl(scene: Scene, actions: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Frame-f control points of each action: position ``(k, 10, 3)``, yaw ``(k, 9)``, ``T (k,)``."""
+    k = len(actions)
+    duration = T_MIN + (actions[:, 21] + 1.0) * 0.5 * (T_MAX - T_MIN)
+    st = scene.start
+    rhs = np.stack([np.zeros((k, 3)), st.v * duration[:, None], st.a * duration[:, None] ** 2], axis=1)
+    pos = np.empty((k, NUM_POS_CTRL, 3))
+    pos[:, :3] = np.einsum("ij,kjc->kic", start_inverse(POS_DEGREE, 2), rhs)
+    free = actions[:, :15].reshape(k, NUM_FREE_POS, 3) * POS_SCALE
+    pos[:, 3:8], pos[:, 8], pos[:, 9] = free, free[:, -1], free[:, -1]
+    yaw_rhs = np.stack([np.zeros(k), st.yaw_rate * duration], axis=1)
+    yaw = np.empty((k, NUM_YAW_CTRL))
+    yaw[:, :2] = yaw_rhs @ start_inverse(YAW_DEGREE, 1).T
+    yaw[:, 2:8] = actions[:, 15:21] * YAW_SCALE
+    yaw[:, 8] = yaw[:, 7]
+    return pos, yaw, duration
+
+
+def evaluate(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> Scores:
+    """Score ``actions`` ``(k, 22)`` proposed for observation ``obs``; see the module docstring."""
+    cfg = config or _default_config()
+    actions = np.asarray(actions, dtype=float)
+    if actions.ndim != 2 or actions.shape[1] != 22 or len(actions) == 0:
+        raise ValueError(f"actions must have shape (k >= 1, 22), got {actions.shape}")
+    if not np.all(np.isfinite(actions)) or np.any(np.abs(actions) > 1.0 + 1e-6):
+        raise ValueError("actions must be finite and within [-1, 1]")
+    scene = scene_from_observation(obs)
+    pos, yaw, duration = candidate_ctrl(scene, actions)
+    bp, by = _basis_tables()
+    inv_t = 1.0 / duration[:, None, None]
+    p = bp[0] @ pos
+    v = (bp[1] @ pos) * inv_t
+    a = (bp[2] @ pos) * inv_t**2
+    j = (bp[3] @ pos) * inv_t**3
+    psi = yaw @ by[0].T
+    psi_rate = (yaw @ by[1].T) * inv_t[:, :, 0]
+    psi_acc = (yaw @ by[2].T) * inv_t[:, :, 0] ** 2
+    quad = _simpson_weights()[None, :] * duration[:, None]  # (k, m)
+
+    times = np.linspace(0.0, 1.0, NUM_SAMPLES)[None, :] * duration[:, None]
+    obstacles = _slot_positions(scene.obstacle_ctrl, times)  # (k, m, n_obs, 3)
+    agents = _slot_positions(scene.agent_ctrl, times)
+    w = cfg.weights
+    cost = w.yaw * np.sum(quad * psi_acc**2, axis=1)
+    cost += w.final * np.sum((p[:, -1] - scene.goal) ** 2, axis=-1) + w.time * duration
+    if len(scene.obstacle_ctrl):
+        k, m = times.shape
+        rot = attitude_from_flat(a.reshape(-1, 3), psi.reshape(-1))
+        cos = cos_off_axis(rot, p.reshape(-1, 3), obstacles.reshape(k * m, -1, 3))
+        cost += w.fov * np.sum(quad * fov_rate(cos, cfg.fov_x_deg).reshape(k, m), axis=1)
+
+    half = cfg.drone_size / 2.0 + cfg.margin
+    collision = _penetration(p, obstacles, scene.obstacle_size / 2.0 + half)
+    collision += _penetration(p, agents, scene.agent_size / 2.0 + half)
+    lim = cfg.limits
+    violation = sum(
+        np.sum(np.maximum(np.abs(x) / limit - 1.0, 0.0), axis=tuple(range(1, x.ndim)))
+        for x, limit in ((v, lim.v), (a, lim.a), (j, lim.j), (psi_rate, lim.yaw_rate))
+    )
+    score = cost + PENALTY * (collision + violation)
+    free_of_collision = collision <= 0.0
+    pool = np.where(free_of_collision, score, np.inf) if free_of_collision.any() else score
+    return Scores(cost, collision, violation, score, int(np.argmin(pool)))
+
+
+@functools.cache
+def _default_config() -> ExpertConfig:
+    return ExpertConfig()
+
+
+def select(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> int:
+    """Index of the candidate to fly (see :func:`evaluate`)."""
+    return evaluate(obs, actions, config).best
+
+
+def _slot_positions(ctrl: FloatArray, times: FloatArray) -> FloatArray:
+    """Predicted centres ``(k, m, n, 3)`` of ``n`` slots (``ctrl (n, 10, 3)``) at ``times (k, m)``."""
+    k, m = times.shape
+    if len(ctrl) == 0:
+        return np.zeros((k, m, 0, 3))
+    # Power-basis evaluation per segment (a fixed window of 4 control points), cheaper than the
+    # general Cox-de Boor recursion at these few times.
+    s = np.minimum(times.ravel(), HORIZON) * (NUM_SEG / HORIZON)
+    seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
+    u = s - seg
+    powers = np.stack([np.ones_like(u), u, u * u, u * u * u], axis=1)
+    weights = np.einsum("tk,tkj->tj", powers, segment_matrices(POS_DEGREE, NUM_SEG)[seg])  # (t, 4)
+    window = ctrl[:, seg[:, None] + np.arange(POS_DEGREE + 1)]  # (n, t, 4, 3)
+    return np.einsum("tj,ntjc->tnc", weights, window).reshape(k, m, len(ctrl), 3)
+
+
+def _penetration(p: FloatArray, centres: FloatArray, half: FloatArray) -> FloatArray:
+    """Sum over samples and slots of the overlap depth of the drone centre with inflated boxes."""
+    if centres.shape[2] == 0:
+        return np.zeros(len(p))
+    depth = half[None, None] - np.abs(p[:, :, None, :] - centres)  # (k, m, n, 3)
+    return np.sum(np.maximum(np.min(depth, axis=-1), 0.0), axis=(1, 2))

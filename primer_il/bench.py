@@ -1,0 +1,135 @@
+"""Speed checks of the learning toolkit (printed, never asserted in tests).
+
+    python -m primer_il.bench latency  [--checkpoint PATH] [--samples 500]
+    python -m primer_il.bench labeling [--workers 2] [--states 48]
+
+``latency``: the student's per-replan compute at batch 1 on one thread: the network forward
+(observation to K candidates) and the shared selection, medians over observations recorded
+from seeded episodes; plus the per-drone cost of one batched forward over 8 and 32 drones.
+``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor
+in one run (each warmed up first, so NLP building and pool start-up are not counted).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import time
+
+import numpy as np
+import torch
+
+import primer_env
+from experts.config import ExpertConfig
+from experts.expert import Expert
+from experts.selection import select
+from primer_env.baseline import straight_to_goal
+from primer_il.executors import ProcessExecutor, SerialExecutor
+from primer_il.policy import StudentPolicy, batch_observations
+
+
+def recorded_observations(n: int, scenario: str = "position_exchange", seed: int = 0) -> list[dict]:
+    """``n`` decision-due observations from baseline-flown episodes of ``scenario``."""
+    env = primer_env.parallel_env(scenario=scenario, max_time=10.0)
+    out: list[dict] = []
+    episode = 0
+    while len(out) < n:
+        obs, infos = env.reset(seed=seed + episode)
+        while env.agents and len(out) < n:
+            due = [a for a in env.agents if infos[a]["decision_due"]]
+            out += [obs[a] for a in due]
+            obs, _, _, _, infos = env.step({a: straight_to_goal(obs[a]) for a in due})
+        episode += 1
+    return out[:n]
+
+
+def _median_ms(samples: list[float]) -> float:
+    return 1e3 * float(np.median(samples))
+
+
+def latency(policy: StudentPolicy, samples: int) -> dict[str, float]:
+    """Median milliseconds of the network, the selection and both, batch 1, one thread."""
+    torch.set_num_threads(1)
+    policy.eval()
+    observations = recorded_observations(samples)
+    net, sel, total = [], [], []
+    with torch.inference_mode():
+        for obs in observations[:20]:  # warm-up
+            policy(batch_observations([obs]))
+        for obs in observations:
+            t0 = time.perf_counter()
+            cand = np.clip(policy(batch_observations([obs]))[0].double().numpy(), -1.0, 1.0)
+            t1 = time.perf_counter()
+            select(obs, cand)
+            t2 = time.perf_counter()
+            net.append(t1 - t0)
+            sel.append(t2 - t1)
+            total.append(t2 - t0)
+        out = {
+            "network_ms": _median_ms(net),
+            "selection_ms": _median_ms(sel),
+            "total_ms": _median_ms(total),
+            "total_p90_ms": 1e3 * float(np.percentile(total, 90)),
+        }
+        for batch in (8, 32):
+            per = []
+            for start in range(0, len(observations) - batch + 1, batch):
+                t0 = time.perf_counter()
+                policy(batch_observations(observations[start : start + batch]))
+                per.append((time.perf_counter() - t0) / batch)
+            out[f"network_per_drone_batch{batch}_ms"] = _median_ms(per)
+    return out
+
+
+def labeling(workers: int, states: int) -> dict[str, float]:
+    """Seconds to label ``states`` observations serially and with ``workers`` processes."""
+    observations = recorded_observations(states, scenario="random")
+    make = functools.partial(Expert, ExpertConfig())
+    serial = SerialExecutor(make)
+    serial.map(observations[:2])
+    t0 = time.perf_counter()
+    serial.map(observations)
+    t_serial = time.perf_counter() - t0
+    pool = ProcessExecutor(make, workers)
+    try:
+        pool.map(observations[: 2 * workers])
+        t0 = time.perf_counter()
+        pool.map(observations)
+        t_pool = time.perf_counter() - t0
+    finally:
+        pool.close()
+    return {"serial_s": t_serial, "process_s": t_pool, "speedup": t_serial / t_pool}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="what", required=True)
+    lat = sub.add_parser("latency", help="student compute per replan")
+    lat.add_argument("--checkpoint", default=None, help="a policy checkpoint (default: random weights)")
+    lat.add_argument("--samples", type=int, default=500)
+    lab = sub.add_parser("labeling", help="serial vs process executor")
+    lab.add_argument("--workers", type=int, default=2)
+    lab.add_argument("--states", type=int, default=48)
+    args = parser.parse_args(argv)
+    if args.what == "latency":
+        if args.samples < 40:
+            parser.error("--samples must be >= 40")
+        if args.checkpoint:
+            from primer_il.checkpoint import load_policy
+
+            policy = load_policy(args.checkpoint)
+        else:
+            policy = StudentPolicy()
+        result = latency(policy, args.samples)
+        print(f"student latency, batch 1, 1 thread, {args.samples} observations (median ms):")
+    else:
+        if args.workers < 1 or args.states < 2 * args.workers:
+            parser.error("--workers must be >= 1 and --states >= 2 x workers")
+        result = labeling(args.workers, args.states)
+        print(f"labeling {args.states} states (PARM*, 1 trajectory), serial vs {args.workers} processes:")
+    for key, val in result.items():
+        print(f"  {key}: {val:.3f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,134 @@
+"""One DAgger round's rollouts: the beta-mixture flies, the expert labels every decision state.
+
+Several environments run side by side so that each step's decision-due observations (one per
+due drone per environment) go to the labeling executor together, which is where the parallel
+workers pay off. For every due drone, the expert's best trajectory is flown with probability
+``beta`` and the student's selected candidate otherwise (the mixture is drawn per drone per
+decision). When the drawn planner has nothing to offer (a failed label, or no student yet) the
+other one is used; with neither, the drone keeps its committed plan.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import primer_env
+from experts.expert import STATUSES, Label
+from primer_il.executors import Executor
+from primer_il.planner import StudentPlanner
+
+OBS_FIELDS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
+
+
+@dataclass
+class RoundStats:
+    """What a round's rollouts did (for logging)."""
+
+    labels: int = 0
+    failures: int = 0
+    solve_times: list[float] = field(default_factory=list)
+    expert_decisions: int = 0
+    student_decisions: int = 0
+    episodes: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def failure_rate(self) -> float:
+        return self.failures / self.labels if self.labels else 0.0
+
+
+class _Buffer:
+    """Decision states and their labels, as the columns of a shard."""
+
+    def __init__(self, num_trajs: int) -> None:
+        self.num_trajs = num_trajs
+        self.rows: dict[str, list[np.ndarray]] = {}
+
+    def add(self, obs: dict, label: Label) -> None:
+        k = min(len(label.actions), self.num_trajs)
+        actions = np.zeros((self.num_trajs, 22), np.float32)
+        costs = np.zeros(self.num_trajs, np.float32)
+        mask = np.zeros(self.num_trajs, np.float32)
+        if label.ok:
+            actions[:k], costs[:k], mask[:k] = label.actions[:k], label.costs[:k], 1.0
+        row = {key: np.asarray(obs[key], np.float32) for key in OBS_FIELDS}
+        row |= {"expert_actions": actions, "expert_mask": mask, "expert_costs": costs}
+        row["status"] = np.int8(STATUSES.index(label.status))
+        row["solve_time"] = np.float32(label.solve_time)
+        for key, val in row.items():
+            self.rows.setdefault(key, []).append(val)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        if not self.rows:
+            raise ValueError("the round collected no decision state")
+        return {key: np.stack(vals) for key, vals in self.rows.items()}
+
+
+def collect(
+    env_kwargs: dict,
+    seeds: Sequence[int],
+    executor: Executor,
+    student: StudentPlanner | None,
+    beta: float,
+    rng: np.random.Generator,
+    num_trajs: int,
+    parallel_envs: int = 8,
+    on_step: Callable[[int], None] | None = None,
+) -> tuple[dict[str, np.ndarray], RoundStats]:
+    """Fly one episode per seed with the mixture; returns the shard arrays and the stats.
+
+    ``on_step(n)`` is called after each step with the number of labels it made (progress bars).
+    """
+    if not 0.0 <= beta <= 1.0:
+        raise ValueError(f"beta must be in [0, 1], got {beta}")
+    if student is None and beta < 1.0:
+        raise ValueError("a student is needed when beta < 1")
+    buffer, stats = _Buffer(num_trajs), RoundStats()
+    queue = list(seeds)
+    envs = [primer_env.parallel_env(**env_kwargs) for _ in range(min(parallel_envs, len(queue)))]
+    state: list[tuple[dict, dict] | None] = [None] * len(envs)
+
+    def start(i: int) -> None:
+        state[i] = envs[i].reset(seed=int(queue.pop(0))) if queue else None
+
+    for i in range(len(envs)):
+        start(i)
+    while any(s is not None for s in state):
+        due = [
+            (i, agent)
+            for i, s in enumerate(state)
+            if s is not None
+            for agent in envs[i].agents
+            if s[1][agent]["decision_due"]
+        ]
+        observations = [state[i][0][agent] for i, agent in due]  # type: ignore[index]
+        labels = executor.map(observations) if observations else []
+        candidates = student.propose(observations) if student is not None and observations else None
+        actions: list[dict[str, np.ndarray]] = [{} for _ in envs]
+        for n, ((i, agent), obs, label) in enumerate(zip(due, observations, labels, strict=True)):
+            buffer.add(obs, label)
+            stats.labels += 1
+            stats.failures += not label.ok
+            stats.solve_times.append(label.solve_time)
+            use_expert = rng.random() < beta
+            if candidates is not None and (not use_expert or not label.ok):
+                actions[i][agent] = student.choose(obs, candidates[n])  # type: ignore[union-attr]
+                stats.student_decisions += 1
+            elif label.ok:
+                actions[i][agent] = label.actions[0]
+                stats.expert_decisions += 1
+        for i, env in enumerate(envs):
+            if state[i] is None:
+                continue
+            obs, _, _, _, infos = env.step(actions[i])
+            state[i] = (obs, infos)
+            if not env.agents:
+                stats.episodes.append(env.metrics())
+                start(i)
+        if on_step is not None:
+            on_step(len(due))
+    for env in envs:
+        env.close()
+    return buffer.arrays(), stats

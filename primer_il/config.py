@@ -1,0 +1,68 @@
+"""The structured schema of ``python -m primer_il.train`` (``configs/train.yaml`` and its groups).
+
+The schema mirrors the settings dataclasses (:class:`~primer_env.config.EnvConfig`,
+:class:`~experts.config.ExpertConfig`, :class:`~primer_il.policy.PolicyConfig`,
+:class:`~primer_il.dagger.DaggerConfig`, :class:`~primer_il.executors.ExecutorConfig`), so Hydra
+rejects an unknown key or an ill-typed value when it composes the config, and
+:func:`settings_from` rejects a bad value (a negative round count, alpha < 0, K < 1) by naming
+the field, before anything runs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from hydra.core.config_store import ConfigStore
+from omegaconf import DictConfig
+
+from experts.config import ExpertConfig
+from primer_env.config import EnvConfig
+from primer_il.dagger import DaggerConfig, TrainSettings
+from primer_il.executors import ExecutorConfig
+from primer_il.policy import PolicyConfig
+from primer_il.schema import build, mutable_schema
+
+#: Config groups (directories of ``configs/``) and the class each one fills.
+GROUPS: dict[str, type] = {
+    "env": EnvConfig,
+    "expert": ExpertConfig,
+    "policy": PolicyConfig,
+    "dagger": DaggerConfig,
+    "executor": ExecutorConfig,
+}
+
+
+EnvSchema = mutable_schema(EnvConfig)
+ExpertSchema = mutable_schema(ExpertConfig)
+PolicySchema = mutable_schema(PolicyConfig)
+DaggerSchema = mutable_schema(DaggerConfig)
+ExecutorSchema = mutable_schema(ExecutorConfig)
+
+
+@dataclass
+class TrainConfig:
+    """Root of the training config; ``eval_env`` is the environment of the held-out evaluation."""
+
+    env: EnvSchema = field(default_factory=EnvSchema)
+    eval_env: EnvSchema = field(default_factory=EnvSchema)
+    expert: ExpertSchema = field(default_factory=ExpertSchema)
+    policy: PolicySchema = field(default_factory=PolicySchema)
+    dagger: DaggerSchema = field(default_factory=DaggerSchema)
+    executor: ExecutorSchema = field(default_factory=ExecutorSchema)
+    seed: int = 0
+    torch_threads: int = 2
+
+
+def register() -> None:
+    """Make ``train_schema`` available to ``configs/train.yaml``'s defaults list."""
+    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+
+
+def settings_from(cfg: DictConfig) -> tuple[TrainSettings, ExecutorConfig, int]:
+    """Validated settings, executor config and torch thread count; raises ``ValueError``."""
+    if not isinstance(cfg.torch_threads, int) or cfg.torch_threads < 1:
+        raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
+    parts = {name: build(cls, cfg[name], name) for name, cls in GROUPS.items()}
+    executor = parts.pop("executor")
+    settings = TrainSettings(eval_env=build(EnvConfig, cfg.eval_env, "eval_env"), seed=cfg.seed, **parts)
+    return settings, executor, cfg.torch_threads

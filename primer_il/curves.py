@@ -1,0 +1,65 @@
+"""Training curves from a run's TensorBoard events, as a PNG (``python -m primer_il.curves``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+PANELS = (
+    ("train/loss", "train/loss_pos", "train/loss_yaw"),
+    ("eval/success_rate", "eval/fov_rate"),
+    ("eval/cost",),
+    ("expert/solve_time_ms", "eval/compute_time_ms"),
+)
+
+
+def read_scalars(log_dir: str | Path) -> dict[str, tuple[list[int], list[float]]]:
+    """Every scalar tag under ``log_dir``: ``tag -> (steps, values)``."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(log_dir), size_guidance={"scalars": 0})
+    acc.Reload()
+    out = {}
+    for tag in acc.Tags()["scalars"]:
+        events = acc.Scalars(tag)
+        out[tag] = ([e.step for e in events], [e.value for e in events])
+    return out
+
+
+def plot_curves(log_dir: str | Path, path: str | Path) -> Path:
+    """Plot the loss, evaluation and timing curves of one run into ``path``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    scalars = read_scalars(log_dir)
+    fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.4))
+    for ax, tags in zip(axes, PANELS, strict=True):
+        for tag in tags:
+            if tag in scalars:
+                steps, values = scalars[tag]
+                ax.plot(steps, values, marker="." if len(steps) < 30 else None, label=tag)
+        ax.set_xlabel("optimizer step" if tags[0].startswith("train") else "DAgger round")
+        if tags[0].startswith("train"):
+            ax.set_yscale("log")
+        ax.grid(alpha=0.3)
+        if ax.lines:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", help="a training run directory (holds tb/)")
+    parser.add_argument("out", help="PNG path to write")
+    args = parser.parse_args(argv)
+    print(plot_curves(Path(args.run_dir) / "tb", args.out))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,258 @@
+"""DAgger: roll out the beta-mixture, label every decision state with the expert, retrain, repeat.
+
+Round ``r`` (DESIGN section 7):
+
+1. ``beta_r`` from the schedule (linear by default: 1, 1 - 1/n, ..., 0 after ``beta_rounds``);
+2. fly ``episodes_per_round`` training episodes with the mixture; the expert labels *every*
+   decision state (:mod:`primer_il.collect`); the round's data becomes one shard;
+3. retrain on all shards so far (Adam, the Hungarian loss with ``alpha`` on the yaw term);
+4. evaluate the student on held-out seeds (success, FOV rate, travel time, compute time, cost);
+5. write the checkpoint, then ``state.json``; a round is complete once ``state.json`` says so.
+
+A killed run restarted on the same directory resumes after its last complete round: it reloads
+that checkpoint, keeps every shard in the manifest (a round whose shard was written but whose
+training was cut short is retrained, not re-collected) and continues. Every round draws its
+randomness from ``(seed, round)``, so a resumed run makes the same data as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from experts.config import ExpertConfig
+from primer_env.config import EnvConfig
+from primer_il import checkpoint
+from primer_il.collect import collect
+from primer_il.dataset import ShardStore, atomic_write_bytes
+from primer_il.evaluation import fly, summarize
+from primer_il.executors import Executor
+from primer_il.planner import StudentPlanner
+from primer_il.policy import PolicyConfig, StudentPolicy
+from primer_il.trainer import fit, labeled_tensors
+
+BETA_SCHEDULES = ("linear", "exponential", "expert_only")
+#: Training episodes of run seed s use seeds from s * SEED_STRIDE up; evaluation seeds must lie above.
+SEED_STRIDE = 100_000
+
+
+@dataclass
+class DaggerConfig:
+    """The DAgger loop.
+
+    Args:
+        rounds: number of rounds (each: rollouts, labels, retraining, evaluation, checkpoint).
+        episodes_per_round: training episodes flown per round.
+        parallel_envs: environments stepped side by side (their due states are labeled together).
+        beta_schedule: ``"linear"`` (beta = max(0, 1 - r / beta_rounds)), ``"exponential"``
+            (beta = beta_decay ** r) or ``"expert_only"`` (beta = 1: behaviour cloning).
+        beta_rounds: rounds over which the linear schedule goes from 1 to 0.
+        beta_decay: factor of the exponential schedule, in (0, 1).
+        epochs: passes over the whole aggregated dataset per round.
+        batch_size / lr / weight_decay: Adam mini-batch training.
+        alpha: weight of the yaw term of the loss (the paper's 70).
+        mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
+            of the problem, :mod:`primer_il.augment`); 0 disables it.
+        eval_episodes: held-out episodes flown by the student after each round (0: none).
+        eval_seed: first held-out seed (must lie above every training seed).
+    """
+
+    rounds: int = 8
+    episodes_per_round: int = 40
+    parallel_envs: int = 8
+    beta_schedule: str = "linear"
+    beta_rounds: int = 4
+    beta_decay: float = 0.5
+    epochs: int = 10
+    batch_size: int = 256
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    alpha: float = 70.0
+    mirror_prob: float = 0.5
+    eval_episodes: int = 20
+    eval_seed: int = 1_000_000_000
+
+    def __post_init__(self) -> None:
+        for name in ("rounds", "episodes_per_round", "parallel_envs", "beta_rounds", "epochs", "batch_size"):
+            val = getattr(self, name)
+            if not isinstance(val, int) or isinstance(val, bool) or val < 1:
+                raise ValueError(f"dagger.{name} must be an integer >= 1, got {val!r}")
+        if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
+            raise ValueError(f"dagger.eval_episodes must be an integer >= 0, got {self.eval_episodes!r}")
+        if self.beta_schedule not in BETA_SCHEDULES:
+            raise ValueError(
+                f"dagger.beta_schedule must be one of {BETA_SCHEDULES}, got {self.beta_schedule!r}"
+            )
+        if not 0.0 < self.beta_decay < 1.0:
+            raise ValueError(f"dagger.beta_decay must be in (0, 1), got {self.beta_decay}")
+        if not (np.isfinite(self.lr) and self.lr > 0):
+            raise ValueError(f"dagger.lr must be a finite number > 0, got {self.lr}")
+        if not (np.isfinite(self.weight_decay) and self.weight_decay >= 0):
+            raise ValueError(f"dagger.weight_decay must be a finite number >= 0, got {self.weight_decay}")
+        if not 0.0 <= self.mirror_prob <= 1.0:
+            raise ValueError(f"dagger.mirror_prob must be in [0, 1], got {self.mirror_prob}")
+        if not (np.isfinite(self.alpha) and self.alpha >= 0):
+            raise ValueError(f"dagger.alpha must be a finite number >= 0, got {self.alpha}")
+
+    def beta(self, round_index: int) -> float:
+        """The probability that the expert flies a decision in round ``round_index``."""
+        if self.beta_schedule == "linear":
+            return max(0.0, 1.0 - round_index / self.beta_rounds)
+        if self.beta_schedule == "exponential":
+            return self.beta_decay**round_index
+        return 1.0
+
+    def training_seeds(self, run_seed: int, round_index: int) -> list[int]:
+        first = run_seed * SEED_STRIDE + round_index * self.episodes_per_round
+        return list(range(first, first + self.episodes_per_round))
+
+    def eval_seeds(self) -> list[int]:
+        return list(range(self.eval_seed, self.eval_seed + self.eval_episodes))
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """Everything a DAgger run needs (the validated form of the Hydra config)."""
+
+    env: EnvConfig
+    eval_env: EnvConfig
+    expert: ExpertConfig
+    policy: PolicyConfig
+    dagger: DaggerConfig
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        last_train = self.dagger.training_seeds(self.seed, self.dagger.rounds - 1)[-1]
+        if self.dagger.eval_episodes and self.dagger.eval_seed <= last_train:
+            raise ValueError(
+                f"dagger.eval_seed must exceed the last training seed ({last_train}) so that evaluation "
+                f"episodes are held out, got {self.dagger.eval_seed}"
+            )
+        if self.expert.num_trajs > self.policy.num_candidates:
+            raise ValueError(
+                f"expert.num_trajs ({self.expert.num_trajs}) must not exceed policy.num_candidates "
+                f"({self.policy.num_candidates}): each expert solution needs a candidate to match"
+            )
+
+
+Logger = Callable[[str, float, int], None]
+
+
+class DaggerRun:
+    """One run directory: shards, checkpoints, ``state.json``, ``policy.pt``."""
+
+    def __init__(self, settings: TrainSettings, out_dir: str | Path, executor: Executor) -> None:
+        self.s = settings
+        self.out = Path(out_dir)
+        self.executor = executor
+        self.store = ShardStore(self.out / "shards")
+        self.state_path = self.out / "state.json"
+        torch.manual_seed(settings.seed)
+        self.policy = StudentPolicy(settings.policy)
+        d = settings.dagger
+        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+        self.state: dict[str, Any] = {"completed_rounds": 0, "step": 0, "history": []}
+        if self.state_path.exists():
+            self._resume()
+
+    @property
+    def completed_rounds(self) -> int:
+        return int(self.state["completed_rounds"])
+
+    def _resume(self) -> None:
+        self.state = json.loads(self.state_path.read_text())
+        done = self.completed_rounds
+        if done:
+            data = checkpoint.load(self.out / "checkpoints" / f"round_{done - 1:03d}.pt")
+            self.policy.load_state_dict(data["state_dict"])
+            self.optimizer.load_state_dict(data["optimizer"])
+        # Shards beyond the last complete round are kept (their round is retrained, not re-flown);
+        # a round is written once, so none can be duplicated.
+        extra = [r for r in self.store.rounds() if r > done]
+        if extra:
+            raise RuntimeError(
+                f"shards for rounds {extra} exist beyond the next round {done}: not this run's data"
+            )
+
+    def run(self, log: Logger | None = None, progress: Any = None) -> dict[str, Any]:
+        """Run the remaining rounds; returns the state (with each round's history)."""
+        log = log or (lambda tag, value, step: None)
+        d = self.s.dagger
+        for r in range(self.completed_rounds, d.rounds):
+            self.run_round(r, log, progress)
+        self.finish()
+        return self.state
+
+    def finish(self) -> None:
+        """Write the final ``policy.pt`` (the policy of the last round)."""
+        checkpoint.save(self.out / "policy.pt", self.policy)
+
+    def run_round(self, r: int, log: Logger, progress: Any = None) -> None:
+        d = self.s.dagger
+        rng = np.random.default_rng([self.s.seed, r])
+        beta = d.beta(r)
+        log("dagger/beta", beta, r)
+        started = time.perf_counter()
+        if r not in self.store.rounds():
+            student = StudentPlanner(self.policy, self.s.expert) if beta < 1.0 else None
+            seeds = d.training_seeds(self.s.seed, r)
+            bar = progress(total=None, desc=f"round {r} labels", leave=False) if progress else None
+            arrays, stats = collect(
+                dataclasses.asdict(self.s.env), seeds, self.executor, student, beta, rng,
+                self.s.expert.num_trajs, d.parallel_envs, on_step=None if bar is None else bar.update,
+            )  # fmt: skip
+            if bar is not None:
+                bar.close()
+            self.store.write(r, arrays)
+            log("expert/solve_time_ms", 1e3 * float(np.median(stats.solve_times)), r)
+            log("expert/failure_rate", stats.failure_rate, r)
+            log("dagger/labels", stats.labels, r)
+            log("dagger/student_share", stats.student_decisions / max(1, stats.labels), r)
+            log("rollout/success_rate", float(np.mean([e["success"] for e in stats.episodes])), r)
+        collected = time.perf_counter()
+        data = labeled_tensors(self.store.load())
+        log("dagger/dataset_size", len(data["own"]), r)
+        if r == 0:  # input statistics from the expert's own flights, then fixed for the run
+            slots = torch.cat([data["obstacles"], data["agents"]], dim=1)
+            masks = torch.cat([data["obstacles_mask"], data["agents_mask"]], dim=1)
+            self.policy.fit_normalization(data["own"], slots, masks)
+
+        def log_batch(values: dict[str, float]) -> None:
+            self.state["step"] += 1
+            for key, val in values.items():
+                log(f"train/{key}", val, self.state["step"])
+
+        losses = fit(
+            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, rng, log_batch, d.mirror_prob
+        )
+        trained = time.perf_counter()
+        summary: dict[str, float] = {}
+        if d.eval_episodes:
+            planner = StudentPlanner(self.policy, self.s.expert)
+            summary = summarize(fly(planner, dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
+            for key, tag in (("success", "success_rate"), ("fov_rate", "fov_rate"),
+                             ("travel_time", "travel_time"), ("compute_time_median_ms", "compute_time_ms"),
+                             ("cost", "cost")):  # fmt: skip
+                log(f"eval/{tag}", summary[key], r)
+        evaluated = time.perf_counter()
+        for tag, seconds in (("collect", collected - started), ("train", trained - collected),
+                             ("eval", evaluated - trained)):  # fmt: skip
+            log(f"time/{tag}_s", seconds, r)
+        checkpoint.save(
+            self.out / "checkpoints" / f"round_{r:03d}.pt", self.policy,
+            optimizer=self.optimizer.state_dict(), round=r, step=self.state["step"],
+        )  # fmt: skip
+        self.state["completed_rounds"] = r + 1
+        self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]), **losses,
+                                      **{f"eval_{k}": v for k, v in summary.items()}})  # fmt: skip
+        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())

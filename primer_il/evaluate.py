@@ -1,0 +1,110 @@
+"""Fly seeded episodes with the student (or an expert) and print the metrics.
+
+    python -m primer_il.evaluate checkpoint=runs/.../policy.pt scenario=single_trefoil episodes=20
+    python -m primer_il.evaluate planner=parm_star scenario=position_exchange num_drones=3
+    python -m primer_il.evaluate checkpoint=PATH env.latency_mode=measured output=results.json
+
+``planner`` is ``primer`` (the student in ``checkpoint``), ``parm`` or ``parm_star`` (the experts of
+``configs/expert/``, with ``num_trajs`` solutions per replan). Seeds are ``seed .. seed+episodes-1``
+(the default ``seed`` is the training runs' first held-out seed). ``scenario``, ``num_drones``
+and ``num_obstacles`` set those env fields; any other env field is ``env.<field>=...``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
+
+from experts.config import ExpertConfig
+from primer_env.config import EnvConfig
+from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
+from primer_il.overrides import ConfigError, preflight
+from primer_il.schema import build, mutable_schema
+
+CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+PLANNERS = ("primer", "parm", "parm_star")
+EnvSchema = mutable_schema(EnvConfig)
+
+
+@dataclass
+class EvaluateConfig:
+    checkpoint: str | None = None
+    planner: str = "primer"
+    num_trajs: int = 1
+    scenario: str = "single_trefoil"
+    num_drones: int | None = None
+    num_obstacles: int | None = None
+    env: EnvSchema = field(default_factory=EnvSchema)
+    episodes: int = 20
+    seed: int = 1_000_000_000
+    torch_threads: int = 1
+    output: str | None = None
+
+
+def make_planner(cfg: EvaluateConfig) -> Planner:
+    """The planner named by ``cfg.planner``; raises ``ValueError``/``FileNotFoundError``."""
+    if cfg.planner not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS}, got {cfg.planner!r}")
+    if cfg.planner == "primer":
+        from primer_il.checkpoint import load_policy
+        from primer_il.planner import StudentPlanner
+
+        if cfg.checkpoint is None:
+            raise ValueError("planner=primer needs checkpoint=PATH (a policy.pt or a round checkpoint)")
+        return StudentPlanner(load_policy(cfg.checkpoint))
+    from experts.expert import Expert
+    from experts.planner import ExpertPlanner
+
+    data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{cfg.planner}.yaml"))
+    expert_cfg = ExpertConfig.from_dict({**data, "num_trajs": cfg.num_trajs})
+    return ExpertPlanner(Expert(expert_cfg))
+
+
+def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
+    if not isinstance(cfg.episodes, int) or cfg.episodes < 1:
+        raise ValueError(f"episodes must be an integer >= 1, got {cfg.episodes!r}")
+    env_fields = (
+        OmegaConf.to_container(OmegaConf.structured(cfg.env)) if not isinstance(cfg.env, dict) else cfg.env
+    )
+    env_fields |= {"scenario": cfg.scenario, "num_drones": cfg.num_drones, "num_obstacles": cfg.num_obstacles}
+    env_cfg = build(EnvConfig, env_fields, "env")
+    planner = make_planner(cfg)
+    torch.set_num_threads(cfg.torch_threads)
+    results = fly(planner, dataclasses.asdict(env_cfg), range(cfg.seed, cfg.seed + cfg.episodes))
+    return results, summarize(results)
+
+
+def main(argv: list[str] | None = None) -> None:
+    ConfigStore.instance().store(name="evaluate_schema", node=EvaluateConfig)
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        args = preflight(args, CONFIG_DIR, EvaluateConfig)
+        with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
+            node = compose(config_name="evaluate", overrides=args)
+        cfg = EvaluateConfig(**{k: node[k] for k in node if k != "env"}, env=OmegaConf.to_container(node.env))
+        results, summary = run(cfg)
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"primer_il.evaluate: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    what = cfg.planner if cfg.planner != "primer" else f"primer ({cfg.checkpoint})"
+    print(f"planner={what} scenario={cfg.scenario} episodes={cfg.episodes} seeds={cfg.seed}..")
+    print("| seed | " + " | ".join(SUMMARY_KEYS) + " |")
+    print("|---" * (len(SUMMARY_KEYS) + 1) + "|")
+    for res in results:
+        print(f"| {int(res['seed'])} | " + " | ".join(f"{res[k]:.3g}" for k in SUMMARY_KEYS) + " |")
+    print("| mean | " + " | ".join(f"{summary[k]:.3g}" for k in SUMMARY_KEYS) + " |")
+    if cfg.output:
+        Path(cfg.output).write_text(json.dumps({"summary": summary, "episodes": results}, indent=1))
+        print(f"wrote {cfg.output}")
+
+
+if __name__ == "__main__":
+    main()

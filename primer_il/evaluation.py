@@ -1,0 +1,47 @@
+"""Fly seeded episodes with a planner and summarize the DESIGN section 5 metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from typing import Any, Protocol
+
+import numpy as np
+
+import primer_env
+
+
+class Planner(Protocol):
+    def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]: ...
+
+
+#: The metrics averaged over episodes in summaries (success as a rate).
+SUMMARY_KEYS = (
+    "success", "travel_time", "collisions_drone_drone", "collisions_drone_obstacle", "fov_rate",
+    "max_cont_fov_frames", "transl_violation_rate", "yaw_violation_rate", "compute_time_median_ms",
+    "cost",
+)  # fmt: skip
+
+
+def fly(planner: Planner, env_kwargs: dict, seeds: Iterable[int]) -> list[dict[str, float]]:
+    """One episode per seed with ``planner`` deciding for every due drone; each episode's metrics."""
+    env = primer_env.parallel_env(**env_kwargs)
+    results = []
+    try:
+        for seed in seeds:
+            obs, infos = env.reset(seed=int(seed))
+            while env.agents:
+                obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
+            results.append({"seed": float(seed), **env.metrics()})
+    finally:
+        env.close()
+    return results
+
+
+def summarize(results: list[dict[str, float]]) -> dict[str, float]:
+    """Means over episodes of :data:`SUMMARY_KEYS` (compute time: the median over episodes)."""
+    if not results:
+        raise ValueError("results must hold at least one episode")
+    out = {k: float(np.mean([r[k] for r in results])) for k in SUMMARY_KEYS}
+    out["compute_time_median_ms"] = float(np.median([r["compute_time_median_ms"] for r in results]))
+    out["episodes"] = float(len(results))
+    return out

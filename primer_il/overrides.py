@@ -1,0 +1,79 @@
+"""Check command-line overrides against the schema before Hydra runs, for one-line errors.
+
+Hydra would reject an unknown key or an ill-typed value too, but with a multi-line report; a
+user who typed ``dagger.rouns=3`` should read one line that names the key and what is accepted.
+``resume=RUN_DIR`` is expanded here into that run's own overrides plus ``hydra.run.dir=RUN_DIR``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+from pathlib import Path
+
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+
+class ConfigError(ValueError):
+    """A bad command-line override (the message is one line)."""
+
+
+def resume_overrides(run_dir: str) -> list[str]:
+    """The overrides a run was started with, to continue it in its own directory."""
+    path = Path(run_dir)
+    saved = path / ".hydra" / "overrides.yaml"
+    if not saved.is_file():
+        raise ConfigError(f"resume={run_dir!r} is not a training run directory (no .hydra/overrides.yaml)")
+    overrides = [str(o) for o in OmegaConf.load(saved)]
+    return [*[o for o in overrides if not o.startswith("hydra.run.dir=")], f"hydra.run.dir={path}"]
+
+
+def preflight(
+    args: list[str], config_dir: str, schema_cls: type, groups: Collection[str] = (), resumable: bool = False
+) -> list[str]:
+    """Validate ``args`` (Hydra overrides and flags) against the structured ``schema_cls`` whose
+    config groups (directories of ``config_dir``) are ``groups``; returns the arguments for Hydra."""
+    flags = [a for a in args if a.startswith("-")]
+    overrides = [a for a in args if not a.startswith("-")]
+    resume = [o for o in overrides if resumable and o.startswith("resume=")]
+    if resume:
+        if len(overrides) > 1:
+            raise ConfigError("resume=RUN_DIR takes no other overrides (the run's own are reused)")
+        return [*flags, *resume_overrides(resume[0].split("=", 1)[1])]
+    try:
+        parsed = OverridesParser.create().parse_overrides(overrides)
+    except Exception as exc:
+        raise ConfigError(f"cannot parse the overrides: {str(exc).splitlines()[0]}") from None
+    schema = OmegaConf.structured(schema_cls)
+    for ov in parsed:
+        key = ov.key_or_group
+        if key.startswith("hydra") or ov.is_delete():
+            continue
+        if key in groups and not ov.is_sweep_override() and isinstance(ov.value(), str):
+            _check_option(config_dir, key, ov.value())
+            continue
+        _check_key(schema, key)
+        if not ov.is_sweep_override():
+            try:
+                OmegaConf.update(schema, key, ov.value(), merge=True)
+            except OmegaConfBaseException as exc:
+                raise ConfigError(f"invalid value for {key}: {str(exc).splitlines()[0]}") from None
+    return args
+
+
+def _check_option(config_dir: str, group: str, option: str) -> None:
+    options = sorted(p.stem for p in Path(config_dir, group).glob("*.yaml"))
+    if option not in options:
+        raise ConfigError(f"unknown {group} option {option!r}; accepted: {', '.join(options)}")
+
+
+def _check_key(schema: DictConfig, key: str) -> None:
+    node = schema
+    parts = key.split(".")
+    for depth, part in enumerate(parts):
+        if not isinstance(node, DictConfig) or part not in node:
+            where = ".".join(parts[:depth]) or "the config"
+            accepted = ", ".join(node.keys()) if isinstance(node, DictConfig) else "no sub-keys"
+            raise ConfigError(f"unknown config key {key!r}; {where} accepts: {accepted}")
+        node = node[part]

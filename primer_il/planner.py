@@ -1,0 +1,52 @@
+"""The student as a planner: one forward for every decision-due drone, then the shared selection."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import torch
+
+from experts.config import ExpertConfig
+from experts.selection import select
+from primer_il.policy import StudentPolicy, batch_observations
+
+
+class StudentPlanner:
+    """Drives decision-due drones with a :class:`StudentPolicy`.
+
+    ``propose(observations)`` returns the K candidates of each observation (one batched forward);
+    ``actions(env, obs, infos)`` picks each due drone's candidate with
+    :func:`experts.selection.select` and reports its compute time to the env: the batched
+    forward's time divided among the drones in the batch, plus the drone's own selection.
+    """
+
+    def __init__(self, policy: StudentPolicy, selection_config: ExpertConfig | None = None) -> None:
+        self.policy = policy.eval()
+        self.selection_config = selection_config
+        self.last_compute_time: dict[str, float] = {}
+
+    @torch.inference_mode()
+    def propose(self, observations: list[dict]) -> np.ndarray:
+        """Candidates ``(n, K, 22)`` (float64, within [-1, 1]) for ``n`` observations."""
+        out = self.policy(batch_observations(observations)).double().numpy()
+        return np.clip(out, -1.0, 1.0)
+
+    def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray:
+        return candidates[select(obs, candidates, self.selection_config)]
+
+    def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
+        due = [a for a in env.agents if infos[a]["decision_due"]]
+        if not due:
+            return {}
+        started = time.perf_counter()
+        candidates = self.propose([obs[a] for a in due])
+        share = (time.perf_counter() - started) / len(due)
+        out = {}
+        for agent, cand in zip(due, candidates, strict=True):
+            t0 = time.perf_counter()
+            out[agent] = self.choose(obs[agent], cand)
+            self.last_compute_time[agent] = share + time.perf_counter() - t0
+            env.unwrapped.set_compute_time(agent, self.last_compute_time[agent])
+        return out

@@ -1,0 +1,106 @@
+"""Train PRIMER's student by DAgger from PARM*:  ``python -m primer_il.train [overrides]``.
+
+    python -m primer_il.train                                   # the default run
+    python -m primer_il.train dagger.rounds=2 executor=serial   # Hydra overrides
+    python -m primer_il.train -m dagger.alpha=0,70              # a sweep (one run per value)
+    python -m primer_il.train resume=runs/2026-12-13/18-00-00   # continue a killed run
+
+Outputs go to ``runs/<date>/<time>/``: ``.hydra/`` (the composed config and overrides),
+``tb/`` (TensorBoard events: ``tensorboard --logdir runs``), ``shards/`` (the dataset),
+``checkpoints/``, ``state.json`` (progress and each round's numbers), ``curves.png`` and the final
+``policy.pt``. A bad key or value stops the run at start with one line naming it.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from experts.expert import Expert
+from primer_il.config import GROUPS, TrainConfig, register, settings_from
+from primer_il.dagger import DaggerRun, TrainSettings
+from primer_il.executors import ExecutorConfig, make_executor
+from primer_il.overrides import ConfigError, preflight
+
+CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+
+
+def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, cfg_yaml: str) -> dict:
+    """Run (or resume) DAgger in ``out_dir``; returns the run state with each round's numbers."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    from primer_il.curves import plot_curves
+
+    executor = make_executor(executor_cfg, functools.partial(Expert, settings.expert))
+    try:
+        run = DaggerRun(settings, out_dir, executor)
+        # Events after the resumed training step are dropped, so a killed round is not plotted twice.
+        writer = SummaryWriter(str(Path(out_dir) / "tb"), purge_step=run.state["step"] or None)
+        if run.completed_rounds == 0:
+            writer.add_text("hparams", f"```yaml\n{cfg_yaml}\n```", 0)
+        else:
+            print(f"resuming {out_dir} after round {run.completed_rounds - 1}")
+
+        def log(tag: str, value: float, step: int) -> None:
+            writer.add_scalar(tag, value, step)
+
+        rounds = range(run.completed_rounds, settings.dagger.rounds)
+        for r in tqdm(
+            rounds, desc="DAgger rounds", initial=run.completed_rounds, total=settings.dagger.rounds
+        ):
+            run.run_round(r, log, tqdm)
+            writer.flush()
+            last = run.state["history"][-1]
+            tqdm.write(_round_line(last))
+        run.finish()
+        writer.close()
+    finally:
+        executor.close()
+    plot_curves(Path(out_dir) / "tb", Path(out_dir) / "curves.png")
+    print(f"policy: {Path(out_dir) / 'policy.pt'}")
+    return run.state
+
+
+def _round_line(h: dict) -> str:
+    line = f"round {h['round']}: beta {h['beta']:.2f}, {h['samples']} samples, loss {h['loss']:.4g}"
+    if "eval_success" in h:
+        line += (
+            f" | eval: success {100 * h['eval_success']:.0f} %, cost {h['eval_cost']:.1f}, "
+            f"travel {h['eval_travel_time']:.2f} s, FOV {100 * h['eval_fov_rate']:.0f} %, "
+            f"compute {h['eval_compute_time_median_ms']:.2f} ms"
+        )
+    return line
+
+
+@hydra.main(version_base=None, config_path=CONFIG_DIR, config_name="train")
+def _hydra_main(cfg: DictConfig) -> None:
+    try:
+        settings, executor_cfg, threads = settings_from(cfg)
+    except ValueError as exc:
+        print(f"primer_il.train: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    torch.set_num_threads(threads)
+    train(settings, executor_cfg, HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
+
+
+def main(argv: list[str] | None = None) -> None:
+    register()
+    args = sys.argv[1:] if argv is None else argv
+    try:
+        args = preflight(args, CONFIG_DIR, TrainConfig, GROUPS, resumable=True)
+    except ConfigError as exc:
+        print(f"primer_il.train: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    sys.argv = [sys.argv[0], *args]
+    _hydra_main()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,129 @@
+"""The real CLI with tiny budgets: a full run, a killed-and-resumed run, and bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from primer_il.checkpoint import load_policy
+from primer_il.curves import read_scalars
+from primer_il.dataset import FIELDS, ShardStore
+
+TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1"]
+
+
+def _train(*args, **kwargs):
+    return subprocess.run(
+        [sys.executable, "-m", "primer_il.train", *args], capture_output=True, text=True, **kwargs
+    )
+
+
+def _manifest(run: Path) -> list[dict]:
+    return json.loads((run / "shards" / "manifest.json").read_text())["shards"]
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    run = tmp_path_factory.mktemp("train") / "run"
+    started = time.perf_counter()
+    proc = _train(*TINY, f"hydra.run.dir={run}", timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return run, time.perf_counter() - started
+
+
+def test_a_tiny_run_writes_everything(tiny_run):
+    run, seconds = tiny_run
+    print(f"tiny run: {seconds:.1f} s")
+    state = json.loads((run / "state.json").read_text())
+    assert state["completed_rounds"] == 2 and [h["round"] for h in state["history"]] == [0, 1]
+    assert [e["round"] for e in _manifest(run)] == [0, 1]
+    assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["round_000.pt", "round_001.pt"]
+    policy = load_policy(run / "policy.pt")
+    assert sum(p.numel() for p in policy.parameters()) > 3_000_000
+    tags = read_scalars(run / "tb")
+    for tag in ("train/loss_pos", "train/loss_yaw", "dagger/beta", "expert/solve_time_ms",
+                "expert/failure_rate", "eval/success_rate", "eval/fov_rate"):  # fmt: skip
+        assert tag in tags, tag
+    assert tags["dagger/beta"][1] == [1.0, 0.0]
+    assert (run / "curves.png").stat().st_size > 10_000
+    assert (run / ".hydra" / "config.yaml").exists()
+
+
+def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
+    reference, _ = tiny_run
+    run = tmp_path / "run"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "primer_il.train", *TINY, f"hydra.run.dir={run}"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    state_path = run / "state.json"
+    deadline = time.monotonic() + 240
+    while not (state_path.exists() and json.loads(state_path.read_text())["completed_rounds"] >= 1):
+        assert proc.poll() is None, "the run ended before it could be killed"
+        assert time.monotonic() < deadline, "round 0 did not complete in time"
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert json.loads(state_path.read_text())["completed_rounds"] == 1
+    resumed = _train(f"resume={run}", timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "resuming" in resumed.stdout
+    # Every round once, with the same samples as the uninterrupted run: nothing lost or duplicated
+    # (only the measured solve times differ).
+    assert [e["round"] for e in _manifest(run)] == [e["round"] for e in _manifest(reference)] == [0, 1]
+    ours, theirs = ShardStore(run / "shards"), ShardStore(reference / "shards")
+    for mine, ref in zip(ours.entries(), theirs.entries(), strict=True):
+        a, b = ours.read(mine), theirs.read(ref)
+        for key in FIELDS:
+            if key != "solve_time":
+                np.testing.assert_allclose(a[key], b[key], atol=1e-6, err_msg=key)
+    state = json.loads(state_path.read_text())
+    assert [h["round"] for h in state["history"]] == [0, 1]
+    a, b = load_policy(run / "policy.pt"), load_policy(reference / "policy.pt")
+    for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
+        torch.testing.assert_close(pa, pb)
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("dagger.rouns=3", "dagger.rouns"),
+        ("dagger.rounds=-1", "dagger.rounds"),
+        ("dagger.rounds=abc", "dagger.rounds"),
+        ("dagger.alpha=-1", "dagger.alpha"),
+        ("policy.num_candidates=0", "policy.num_candidates"),
+        ("executor=threads", "executor"),
+        ("env.sim_dt=-0.01", "sim_dt"),
+        ("expert.num_trajs=7", "num_trajs"),
+    ],
+)
+def test_bad_config_fails_at_start_with_one_line(override, named, tmp_path):
+    proc = _train(override, f"hydra.run.dir={tmp_path / 'run'}", timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], proc.stderr
+    assert not (tmp_path / "run" / "shards").exists()
+
+
+def test_resume_needs_a_run_directory(tmp_path):
+    proc = _train(f"resume={tmp_path}", timeout=120)
+    assert proc.returncode == 2 and "not a training run directory" in proc.stderr
+
+
+def test_evaluate_reports_a_missing_checkpoint(tmp_path):
+    missing = tmp_path / "nope.pt"
+    proc = subprocess.run(
+        [sys.executable, "-m", "primer_il.evaluate", f"checkpoint={missing}", "episodes=1"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("primer_il.evaluate: error: checkpoint")
+    assert f"{str(missing)!r} does not exist" in lines[0]
