@@ -179,6 +179,7 @@ class Swarm:
         self._context_list: list[DecisionContext] | None = None
 
     def _context(self, i: int) -> DecisionContext:
+        """Drone ``i``'s context object, from the arrays of :meth:`_prepare_contexts`."""
         at_a, due, t_a = self._ctx_arrays
         raw = at_a[:, i]
         state = FlatState(raw[0, :3], raw[1, :3], raw[2, :3], float(raw[0, 3]), float(raw[1, 3]))
@@ -188,7 +189,7 @@ class Swarm:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
         if not self.due[i]:
             return False
-        ctx = self._context(i) if self._context_list is None else self._context_list[i]
+        ctx = self._context(i)
         traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
         self.decon[i].submit(traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
         self.last_latency[i] = latency

@@ -162,16 +162,16 @@ def _windowed_boxes(plan: Plan, pieces: int) -> SweptBoxes:
     parts = [trajectory_boxes(traj, pieces) for traj in plan.pieces]
     if len(parts) == 1:
         return parts[0].clip(plan.switch_times[0])
-    allb = SweptBoxes.concat(parts)
+    boxes = SweptBoxes.concat(parts)
     counts = [len(p) for p in parts]
     start = np.repeat(plan.switch_times, counts)
     stop = np.repeat([*plan.switch_times[1:], np.inf], counts)
-    keep = (allb.t_hi >= start) & (allb.t_lo <= stop)
+    keep = (boxes.t_hi >= start) & (boxes.t_lo <= stop)
     return SweptBoxes(
-        np.maximum(allb.t_lo[keep], start[keep]),
-        np.minimum(allb.t_hi[keep], stop[keep]),
-        allb.lo[keep],
-        allb.hi[keep],
+        np.maximum(boxes.t_lo[keep], start[keep]),
+        np.minimum(boxes.t_hi[keep], stop[keep]),
+        boxes.lo[keep],
+        boxes.hi[keep],
     )
 
 
