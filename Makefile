@@ -11,13 +11,13 @@ $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
 	$(BIN)/pip install --quiet torch==2.13.0
-	$(BIN)/pip install --quiet -e ".[dev]"
+	$(BIN)/pip install --quiet -e ".[dev,ray]"
 	touch $(STAMP)
 
 setup: $(STAMP)
 
 train: $(STAMP)
-	$(BIN)/python -m primer_env.rollout
+	$(BIN)/python -m primer_il.train
 
 test: $(STAMP)
 	$(BIN)/ruff check .
@@ -29,6 +29,8 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m primer_env.bench
+	$(BIN)/python -m primer_il.bench latency
+	$(BIN)/python -m primer_il.bench labeling
 
 clean:
 	rm -rf $(VENV) .pytest_cache

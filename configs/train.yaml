@@ -13,6 +13,7 @@ seed: 0
 torch_threads: 2       # torch threads in the main process (training, the student's forward)
 eval_env:              # held-out evaluation after every round (seeds from dagger.eval_seed)
   scenario: single_trefoil
+  max_time: 15.0
 
 hydra:
   run:

@@ -10,6 +10,12 @@ once, what the expert optimizes (DESIGN section 9) on samples of each candidate 
 
 and ranks by ``score = cost + PENALTY * (collision + violation)``. The pick is the lowest score
 among the collision-free candidates, or the lowest score overall when none is collision-free.
+
+:func:`select` also offers each candidate that exceeds a limit *slowed down*: its total time
+stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
+the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
+repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
+slower trajectory instead of the choice of a worse path.
 The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
 their predicted splines from the observation, held at the end of the 6 s horizon.
 """
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -58,6 +65,7 @@ class Scores:
     violation: FloatArray
     score: FloatArray
     best: int
+    peak_ratio: FloatArray  # max over samples of |v|/v_max, sqrt(|a|/a_max), cbrt(|j|/j_max), |yaw rate|/max
 
 
 @functools.cache
@@ -107,51 +115,77 @@ def candidate_ctrl(scene: Scene, actions: FloatArray) -> tuple[FloatArray, Float
     return pos, yaw, duration
 
 
-def evaluate(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> Scores:
-    """Score ``actions`` ``(k, 22)`` proposed for observation ``obs``; see the module docstring."""
-    cfg = config or _default_config()
+class _Kinematics(NamedTuple):
+    """Samples ``(k, m, ...)`` of the candidates in frame f, and their limit checks."""
+
+    p: FloatArray
+    a: FloatArray
+    psi: FloatArray
+    psi_acc: FloatArray
+    duration: FloatArray
+    violation: FloatArray
+    peak_ratio: FloatArray
+
+
+def _kinematics(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Kinematics:
+    pos, yaw, duration = candidate_ctrl(scene, actions)
+    bp, by = _basis_tables()
+    inv_t = 1.0 / duration[:, None, None]
+    v = (bp[1] @ pos) * inv_t
+    a = (bp[2] @ pos) * inv_t**2
+    j = (bp[3] @ pos) * inv_t**3
+    psi_rate = (yaw @ by[1].T) * inv_t[:, :, 0]
+    lim = cfg.limits
+    ratios = [(np.abs(x) / limit).reshape(len(x), -1) for x, limit in
+              ((v, lim.v), (a, lim.a), (j, lim.j), (psi_rate, lim.yaw_rate))]  # fmt: skip
+    violation = sum(np.maximum(r - 1.0, 0.0).sum(axis=1) for r in ratios)
+    # Peak ratios as time factors: v, a, j, yaw rate scale as 1/s, 1/s^2, 1/s^3, 1/s.
+    peak = np.max(
+        np.stack([r.max(axis=1) ** (1.0 / e) for r, e in zip(ratios, (1, 2, 3, 1), strict=True)]), axis=0
+    )
+    return _Kinematics(
+        bp[0] @ pos, a, yaw @ by[0].T, (yaw @ by[2].T) * inv_t[:, :, 0] ** 2, duration, violation, peak
+    )
+
+
+def _checked(actions: ArrayLike) -> FloatArray:
     actions = np.asarray(actions, dtype=float)
     if actions.ndim != 2 or actions.shape[1] != 22 or len(actions) == 0:
         raise ValueError(f"actions must have shape (k >= 1, 22), got {actions.shape}")
     if not np.all(np.isfinite(actions)) or np.any(np.abs(actions) > 1.0 + 1e-6):
         raise ValueError("actions must be finite and within [-1, 1]")
-    scene = scene_from_observation(obs)
-    pos, yaw, duration = candidate_ctrl(scene, actions)
-    bp, by = _basis_tables()
-    inv_t = 1.0 / duration[:, None, None]
-    p = bp[0] @ pos
-    v = (bp[1] @ pos) * inv_t
-    a = (bp[2] @ pos) * inv_t**2
-    j = (bp[3] @ pos) * inv_t**3
-    psi = yaw @ by[0].T
-    psi_rate = (yaw @ by[1].T) * inv_t[:, :, 0]
-    psi_acc = (yaw @ by[2].T) * inv_t[:, :, 0] ** 2
-    quad = _simpson_weights()[None, :] * duration[:, None]  # (k, m)
+    return actions
 
+
+def evaluate(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> Scores:
+    """Score ``actions`` ``(k, 22)`` proposed for observation ``obs``; see the module docstring."""
+    cfg = config or _default_config()
+    actions = _checked(actions)
+    scene = scene_from_observation(obs)
+    return _score(scene, _kinematics(scene, actions, cfg), cfg)
+
+
+def _score(scene: Scene, kin: _Kinematics, cfg: ExpertConfig) -> Scores:
+    p, duration = kin.p, kin.duration
+    quad = _simpson_weights()[None, :] * duration[:, None]  # (k, m)
     times = np.linspace(0.0, 1.0, NUM_SAMPLES)[None, :] * duration[:, None]
     obstacles = _slot_positions(scene.obstacle_ctrl, times)  # (k, m, n_obs, 3)
     agents = _slot_positions(scene.agent_ctrl, times)
     w = cfg.weights
-    cost = w.yaw * np.sum(quad * psi_acc**2, axis=1)
+    cost = w.yaw * np.sum(quad * kin.psi_acc**2, axis=1)
     cost += w.final * np.sum((p[:, -1] - scene.goal) ** 2, axis=-1) + w.time * duration
     if len(scene.obstacle_ctrl):
         k, m = times.shape
-        rot = attitude_from_flat(a.reshape(-1, 3), psi.reshape(-1))
+        rot = attitude_from_flat(kin.a.reshape(-1, 3), kin.psi.reshape(-1))
         cos = cos_off_axis(rot, p.reshape(-1, 3), obstacles.reshape(k * m, -1, 3))
         cost += w.fov * np.sum(quad * fov_rate(cos, cfg.fov_x_deg).reshape(k, m), axis=1)
-
     half = cfg.drone_size / 2.0 + cfg.margin
     collision = _penetration(p, obstacles, scene.obstacle_size / 2.0 + half)
     collision += _penetration(p, agents, scene.agent_size / 2.0 + half)
-    lim = cfg.limits
-    violation = sum(
-        np.sum(np.maximum(np.abs(x) / limit - 1.0, 0.0), axis=tuple(range(1, x.ndim)))
-        for x, limit in ((v, lim.v), (a, lim.a), (j, lim.j), (psi_rate, lim.yaw_rate))
-    )
-    score = cost + PENALTY * (collision + violation)
+    score = cost + PENALTY * (collision + kin.violation)
     free_of_collision = collision <= 0.0
     pool = np.where(free_of_collision, score, np.inf) if free_of_collision.any() else score
-    return Scores(cost, collision, violation, score, int(np.argmin(pool)))
+    return Scores(cost, collision, kin.violation, score, int(np.argmin(pool)), kin.peak_ratio)
 
 
 @functools.cache
@@ -159,9 +193,34 @@ def _default_config() -> ExpertConfig:
     return ExpertConfig()
 
 
-def select(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> int:
-    """Index of the candidate to fly (see :func:`evaluate`)."""
-    return evaluate(obs, actions, config).best
+#: Margin on the stretch factor (the start state is held, so the scaling is not exact).
+STRETCH_MARGIN = 1.05
+
+
+def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
+    """``actions`` with their total time multiplied by ``factor`` (capped at the maximum time)."""
+    out = np.array(actions, dtype=float)
+    duration = T_MIN + (out[:, 21] + 1.0) * 0.5 * (T_MAX - T_MIN)
+    duration = np.minimum(duration * factor, T_MAX)
+    out[:, 21] = 2.0 * (duration - T_MIN) / (T_MAX - T_MIN) - 1.0
+    return out
+
+
+def select(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> FloatArray:
+    """The trajectory to fly: the best of ``actions`` and of their slowed-down versions.
+
+    Returns the chosen action (22,) (see the module docstring).
+    """
+    cfg = config or _default_config()
+    actions = _checked(actions)
+    scene = scene_from_observation(obs)
+    kin = _kinematics(scene, actions, cfg)
+    slow = kin.violation > 0.0
+    if slow.any():  # one scoring pass over the candidates and their repaired versions
+        repaired = stretched(actions[slow], np.maximum(kin.peak_ratio[slow] * STRETCH_MARGIN, 1.0))
+        actions = np.concatenate([actions, repaired])
+        kin = _kinematics(scene, actions, cfg)
+    return actions[_score(scene, kin, cfg).best]
 
 
 def _slot_positions(ctrl: FloatArray, times: FloatArray) -> FloatArray:

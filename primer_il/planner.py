@@ -17,9 +17,10 @@ class StudentPlanner:
     """Drives decision-due drones with a :class:`StudentPolicy`.
 
     ``propose(observations)`` returns the K candidates of each observation (one batched forward);
-    ``actions(env, obs, infos)`` picks each due drone's candidate with
-    :func:`experts.selection.select` and reports its compute time to the env: the batched
-    forward's time divided among the drones in the batch, plus the drone's own selection.
+    ``actions(env, obs, infos)`` picks each due drone's trajectory with
+    :func:`experts.selection.select` (a candidate, or a slowed-down candidate) and reports its
+    compute time to the env: the batched forward's time divided among the drones in the batch,
+    plus the drone's own selection.
     """
 
     def __init__(self, policy: StudentPolicy, selection_config: ExpertConfig | None = None) -> None:
@@ -34,7 +35,7 @@ class StudentPlanner:
         return np.clip(out, -1.0, 1.0)
 
     def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray:
-        return candidates[select(obs, candidates, self.selection_config)]
+        return select(obs, candidates, self.selection_config)
 
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
         due = [a for a in env.agents if infos[a]["decision_due"]]

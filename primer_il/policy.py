@@ -22,6 +22,9 @@ from primer_env.core.trajectory import ACTION_DIM
 from primer_env.observation import OWN_DIM, SLOT_DIM
 
 OBS_KEYS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
+#: Floor of the input standardization's scale: an entry nearly constant in the training data
+#: (a box size, the height) must not turn a small change at test time into a huge input.
+MIN_STD = 0.05
 
 
 @dataclass
@@ -57,7 +60,7 @@ class SlotEncoder(nn.Module):
 
     def forward(self, slots: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         batch, num = slots.shape[:2]
-        if num == 0:
+        if num == 0 or not bool(mask.any()):  # no filled slot anywhere: the feature is zero
             return slots.new_zeros(batch, self.hidden)
         out, _ = self.lstm(slots)
         count = mask.sum(dim=1).round().long()  # filled slots form a prefix
@@ -92,11 +95,11 @@ class StudentPolicy(nn.Module):
     def fit_normalization(self, own: torch.Tensor, slots: torch.Tensor, mask: torch.Tensor) -> None:
         """Standardize inputs with the statistics of ``own (N, 11)`` and the filled ``slots``."""
         self.own_mean.copy_(own.mean(0))
-        self.own_std.copy_(own.std(0).clamp(min=1e-3))
+        self.own_std.copy_(own.std(0).clamp(min=MIN_STD))
         filled = slots[mask > 0.5]
         if len(filled) > 1:
             self.slot_mean.copy_(filled.mean(0))
-            self.slot_std.copy_(filled.std(0).clamp(min=1e-3))
+            self.slot_std.copy_(filled.std(0).clamp(min=MIN_STD))
 
     def forward(self, obs: dict[str, torch.Tensor]) -> torch.Tensor:
         own = (obs["own"] - self.own_mean) / self.own_std

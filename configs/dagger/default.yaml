@@ -1,12 +1,13 @@
-# The default run (sized for a 2-core laptop, under 45 minutes).
-rounds: 8
-episodes_per_round: 40
+# The default run, sized for a 2-core laptop (under 45 minutes).
+rounds: 12
+episodes_per_round: 16
 parallel_envs: 8
 beta_schedule: linear
-beta_rounds: 4          # beta: 1, 0.75, 0.5, 0.25, 0, ...
-epochs: 10              # passes over all data so far, each round
-batch_size: 256
+beta_rounds: 4          # beta: 1, 0.75, 0.5, 0.25, then 0
+epochs: 25              # passes over all data so far, each round
+batch_size: 64
 lr: 1.0e-3
 alpha: 70.0             # yaw weight of the loss (applied)
-eval_episodes: 20
+mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
+eval_episodes: 10
 eval_seed: 1000000000   # held-out seeds start here

@@ -4,7 +4,7 @@ import pytest
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from experts.selection import PENALTY, evaluate, select
+from experts.selection import PENALTY, evaluate, select, stretched
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=2)
 
@@ -28,7 +28,8 @@ def test_the_expert_beats_noise_and_the_best_is_chosen(scene):
     obs, label = scene
     noise = np.random.default_rng(0).uniform(-0.3, 0.3, (4, 22))
     candidates = np.vstack([noise[:2], label.actions[:1], noise[2:]])
-    assert select(obs, candidates, CFG) == 2
+    assert evaluate(obs, candidates, CFG).best == 2
+    np.testing.assert_array_equal(select(obs, candidates, CFG), label.actions[0])
 
 
 def test_a_colliding_candidate_is_penalized():
@@ -53,3 +54,13 @@ def test_bad_actions(scene):
         evaluate(obs, np.zeros((0, 22)))
     with pytest.raises(ValueError, match="within"):
         evaluate(obs, np.full((1, 22), 2.0))
+
+
+def test_a_too_fast_candidate_is_offered_slowed_down(scene):
+    obs, label = scene
+    fast = stretched(label.actions[:1], np.array([0.6]))  # 40 % less time: over the limits
+    assert evaluate(obs, fast, CFG).violation[0] > 0
+    chosen = select(obs, fast, CFG)
+    assert chosen[21] > fast[0, 21]  # more time than proposed
+    assert evaluate(obs, chosen[None], CFG).violation[0] < evaluate(obs, fast, CFG).violation[0]
+    np.testing.assert_array_equal(chosen[:21], fast[0, :21])
