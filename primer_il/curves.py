@@ -26,6 +26,14 @@ def read_scalars(log_dir: str | Path) -> dict[str, tuple[list[int], list[float]]
     return out
 
 
+def _smooth(values: list[float], weight: float = 0.98) -> list[float]:
+    out, acc = [], values[0] if values else 0.0
+    for val in values:
+        acc = weight * acc + (1.0 - weight) * val
+        out.append(acc)
+    return out
+
+
 def plot_curves(log_dir: str | Path, path: str | Path) -> Path:
     """Plot the loss, evaluation and timing curves of one run into ``path``."""
     import matplotlib
@@ -36,12 +44,18 @@ def plot_curves(log_dir: str | Path, path: str | Path) -> Path:
     scalars = read_scalars(log_dir)
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 3.4))
     for ax, tags in zip(axes, PANELS, strict=True):
+        per_step = tags[0].startswith("train")
         for tag in tags:
-            if tag in scalars:
-                steps, values = scalars[tag]
-                ax.plot(steps, values, marker="." if len(steps) < 30 else None, label=tag)
-        ax.set_xlabel("optimizer step" if tags[0].startswith("train") else "DAgger round")
-        if tags[0].startswith("train"):
+            if tag not in scalars:
+                continue
+            steps, values = scalars[tag]
+            if per_step:  # per-batch losses are noisy: a faint raw line under a moving average
+                (line,) = ax.plot(steps, values, alpha=0.15, linewidth=0.5)
+                ax.plot(steps, _smooth(values), color=line.get_color(), label=f"{tag} (EMA)")
+            else:
+                ax.plot(steps, values, marker=".", label=tag)
+        ax.set_xlabel("optimizer step" if per_step else "DAgger round")
+        if per_step or tags[0] == "eval/cost":
             ax.set_yscale("log")
         ax.grid(alpha=0.3)
         if ax.lines:

@@ -9,6 +9,9 @@ Round ``r`` (DESIGN section 7):
 4. evaluate the student on held-out seeds (success, FOV rate, travel time, compute time, cost);
 5. write the checkpoint, then ``state.json``; a round is complete once ``state.json`` says so.
 
+After the last round, ``policy.pt`` is the round that did best on the held-out evaluation
+(:meth:`DaggerRun.finish`).
+
 A killed run restarted on the same directory resumes after its last complete round: it reloads
 that checkpoint, keeps every shard in the manifest (a round whose shard was written but whose
 training was cut short is retrained, not re-collected) and continues. Every round draws its
@@ -193,9 +196,23 @@ class DaggerRun:
         self.finish()
         return self.state
 
-    def finish(self) -> None:
-        """Write the final ``policy.pt`` (the policy of the last round)."""
-        checkpoint.save(self.out / "policy.pt", self.policy)
+    def finish(self) -> int:
+        """Write the final ``policy.pt``: the round that did best on the held-out evaluation.
+
+        DAgger's policies do not improve monotonically once beta reaches 0 (the data fill up with
+        the student's own detours), so the final policy is chosen like any trained model: on the
+        validation episodes (``eval_seed`` onwards; highest success, then lowest cost). Report
+        test figures on other seeds (``primer_il.evaluate`` defaults to the same seeds: pass
+        ``seed=``). Without evaluation episodes it is the last round. Returns the chosen round.
+        """
+        chosen = final_round(self.state["history"])
+        data = checkpoint.load(self.out / "checkpoints" / f"round_{chosen:03d}.pt")
+        policy = StudentPolicy(self.s.policy)
+        policy.load_state_dict(data["state_dict"])
+        checkpoint.save(self.out / "policy.pt", policy, round=chosen)
+        self.state["final_round"] = chosen
+        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        return chosen
 
     def run_round(self, r: int, log: Logger, progress: Any = None) -> None:
         d = self.s.dagger
@@ -256,3 +273,13 @@ class DaggerRun:
         self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]), **losses,
                                       **{f"eval_{k}": v for k, v in summary.items()}})  # fmt: skip
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+
+
+def final_round(history: list[dict]) -> int:
+    """The round whose evaluation had the highest success rate (then the lowest cost)."""
+    if not history:
+        raise ValueError("no completed round")
+    if "eval_success" not in history[-1]:
+        return int(history[-1]["round"])
+    best = max(history, key=lambda h: (h["eval_success"], -h["eval_cost"], h["round"]))
+    return int(best["round"])

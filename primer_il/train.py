@@ -59,8 +59,9 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
             writer.flush()
             last = run.state["history"][-1]
             tqdm.write(_round_line(last))
-        run.finish()
+        chosen = run.finish()
         writer.close()
+        print(f"final policy: round {chosen} (best held-out evaluation)")
     finally:
         executor.close()
     plot_curves(Path(out_dir) / "tb", Path(out_dir) / "curves.png")

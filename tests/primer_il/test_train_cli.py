@@ -14,6 +14,7 @@ import torch
 
 from primer_il.checkpoint import load_policy
 from primer_il.curves import read_scalars
+from primer_il.dagger import final_round
 from primer_il.dataset import FIELDS, ShardStore
 
 TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1"]
@@ -43,6 +44,7 @@ def test_a_tiny_run_writes_everything(tiny_run):
     print(f"tiny run: {seconds:.1f} s")
     state = json.loads((run / "state.json").read_text())
     assert state["completed_rounds"] == 2 and [h["round"] for h in state["history"]] == [0, 1]
+    assert state["final_round"] == final_round(state["history"])
     assert [e["round"] for e in _manifest(run)] == [0, 1]
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["round_000.pt", "round_001.pt"]
     policy = load_policy(run / "policy.pt")
@@ -127,3 +129,30 @@ def test_evaluate_reports_a_missing_checkpoint(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("primer_il.evaluate: error: checkpoint")
     assert f"{str(missing)!r} does not exist" in lines[0]
+
+
+def test_evaluate_flies_the_trained_policy(tiny_run, tmp_path):
+    run, _ = tiny_run
+    out = tmp_path / "eval.json"
+    proc = subprocess.run(
+        [sys.executable, "-m", "primer_il.evaluate", f"checkpoint={run / 'policy.pt'}", "episodes=1",
+         "env.max_time=2", f"output={out}"],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "| mean |" in proc.stdout
+    summary = json.loads(out.read_text())["summary"]
+    assert summary["episodes"] == 1 and 0.0 <= summary["success"] <= 1.0
+
+
+def test_the_final_policy_is_the_best_held_out_round():
+    history = [
+        {"round": 0, "eval_success": 0.5, "eval_cost": 10.0},
+        {"round": 1, "eval_success": 0.9, "eval_cost": 40.0},
+        {"round": 2, "eval_success": 0.9, "eval_cost": 30.0},
+        {"round": 3, "eval_success": 0.6, "eval_cost": 5.0},
+    ]
+    assert final_round(history) == 2
+    assert final_round([{"round": 0}, {"round": 1}]) == 1  # no evaluation: the last round
+    with pytest.raises(ValueError):
+        final_round([])
