@@ -21,10 +21,9 @@ from primer_env.core.trajectory import (
     YAW_RATE_SCALE,
     FlatState,
 )
-from primer_env.observation import OWN_DIM, SLOT_DIM, decode_ctrl
+from primer_env.observation import OBS_KEYS, OWN_DIM, SLOT_DIM, decode_ctrl
 
 FloatArray = NDArray[np.float64]
-OBS_KEYS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
 
 
 @dataclass(frozen=True)

@@ -42,9 +42,10 @@ from primer_env.core.trajectory import (
     POS_DEGREE,
     POS_SCALE,
     T_MAX,
-    T_MIN,
     YAW_DEGREE,
     YAW_SCALE,
+    action_from_duration,
+    duration_from_action,
     start_inverse,
 )
 from primer_env.observation import HORIZON
@@ -100,7 +101,7 @@ def _simpson_weights() -> FloatArray:
 def candidate_ctrl(scene: Scene, actions: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Frame-f control points of each action: position ``(k, 10, 3)``, yaw ``(k, 9)``, ``T (k,)``."""
     k = len(actions)
-    duration = T_MIN + (actions[:, 21] + 1.0) * 0.5 * (T_MAX - T_MIN)
+    duration = duration_from_action(actions[:, 21])
     st = scene.start
     rhs = np.stack([np.zeros((k, 3)), st.v * duration[:, None], st.a * duration[:, None] ** 2], axis=1)
     pos = np.empty((k, NUM_POS_CTRL, 3))
@@ -200,9 +201,7 @@ STRETCH_MARGIN = 1.05
 def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
     """``actions`` with their total time multiplied by ``factor`` (capped at the maximum time)."""
     out = np.array(actions, dtype=float)
-    duration = T_MIN + (out[:, 21] + 1.0) * 0.5 * (T_MAX - T_MIN)
-    duration = np.minimum(duration * factor, T_MAX)
-    out[:, 21] = 2.0 * (duration - T_MIN) / (T_MAX - T_MIN) - 1.0
+    out[:, 21] = action_from_duration(np.minimum(duration_from_action(out[:, 21]) * factor, T_MAX))
     return out
 
 

@@ -36,6 +36,8 @@ from primer_env.core.trajectory import (
 
 FloatArray = NDArray[np.float64]
 OWN_DIM = 11
+#: The keys of one drone's observation.
+OBS_KEYS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
 SLOT_DIM = 3 * NUM_POS_CTRL + 3  # 33
 HORIZON = T_MAX
 NUM_FIT_SAMPLES = 20

@@ -22,9 +22,9 @@ import torch
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from experts.selection import select
 from primer_env.baseline import straight_to_goal
 from primer_il.executors import ProcessExecutor, SerialExecutor
+from primer_il.planner import StudentPlanner
 from primer_il.policy import StudentPolicy, batch_observations
 
 
@@ -50,17 +50,17 @@ def _median_ms(samples: list[float]) -> float:
 def latency(policy: StudentPolicy, samples: int) -> dict[str, float]:
     """Median milliseconds of the network, the selection and both, batch 1, one thread."""
     torch.set_num_threads(1)
-    policy.eval()
+    planner = StudentPlanner(policy)  # exactly what flies: its forward, then its selection
     observations = recorded_observations(samples)
     net, sel, total = [], [], []
     with torch.inference_mode():
         for obs in observations[:20]:  # warm-up
-            policy(batch_observations([obs]))
+            planner.propose([obs])
         for obs in observations:
             t0 = time.perf_counter()
-            cand = np.clip(policy(batch_observations([obs]))[0].double().numpy(), -1.0, 1.0)
+            cand = planner.propose([obs])[0]
             t1 = time.perf_counter()
-            select(obs, cand)
+            planner.choose(obs, cand)
             t2 = time.perf_counter()
             net.append(t1 - t0)
             sel.append(t2 - t1)

@@ -17,10 +17,9 @@ import numpy as np
 
 import primer_env
 from experts.expert import STATUSES, Label
+from primer_env.observation import OBS_KEYS
 from primer_il.executors import Executor
 from primer_il.planner import StudentPlanner
-
-OBS_FIELDS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
 
 
 @dataclass
@@ -53,7 +52,7 @@ class _Buffer:
         mask = np.zeros(self.num_trajs, np.float32)
         if label.ok:
             actions[:k], costs[:k], mask[:k] = label.actions[:k], label.costs[:k], 1.0
-        row = {key: np.asarray(obs[key], np.float32) for key in OBS_FIELDS}
+        row = {key: np.asarray(obs[key], np.float32) for key in OBS_KEYS}
         row |= {"expert_actions": actions, "expert_mask": mask, "expert_costs": costs}
         row["status"] = np.int8(STATUSES.index(label.status))
         row["solve_time"] = np.float32(label.solve_time)

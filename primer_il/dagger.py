@@ -187,14 +187,27 @@ class DaggerRun:
                 f"shards for rounds {extra} exist beyond the next round {done}: not this run's data"
             )
 
-    def run(self, log: Logger | None = None, progress: Any = None) -> dict[str, Any]:
-        """Run the remaining rounds; returns the state (with each round's history)."""
+    def run(
+        self,
+        log: Logger | None = None,
+        progress: Any = None,
+        after_round: Callable[[dict[str, Any]], None] | None = None,
+    ) -> int:
+        """Run the remaining rounds, then :meth:`finish`; returns the round chosen for ``policy.pt``.
+
+        ``progress`` is a tqdm-like factory for the progress bars; ``after_round`` receives each
+        completed round's history entry.
+        """
         log = log or (lambda tag, value, step: None)
         d = self.s.dagger
-        for r in range(self.completed_rounds, d.rounds):
+        rounds: Any = range(self.completed_rounds, d.rounds)
+        if progress is not None:
+            rounds = progress(rounds, desc="DAgger rounds", initial=self.completed_rounds, total=d.rounds)
+        for r in rounds:
             self.run_round(r, log, progress)
-        self.finish()
-        return self.state
+            if after_round is not None:
+                after_round(self.state["history"][-1])
+        return self.finish()
 
     def finish(self) -> int:
         """Write the final ``policy.pt``: the round that did best on the held-out evaluation.
@@ -206,9 +219,7 @@ class DaggerRun:
         ``seed=``). Without evaluation episodes it is the last round. Returns the chosen round.
         """
         chosen = final_round(self.state["history"])
-        data = checkpoint.load(self.out / "checkpoints" / f"round_{chosen:03d}.pt")
-        policy = StudentPolicy(self.s.policy)
-        policy.load_state_dict(data["state_dict"])
+        policy = checkpoint.load_policy(self.out / "checkpoints" / f"round_{chosen:03d}.pt")
         checkpoint.save(self.out / "policy.pt", policy, round=chosen)
         self.state["final_round"] = chosen
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())

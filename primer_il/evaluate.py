@@ -71,10 +71,13 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
 def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
     if not isinstance(cfg.episodes, int) or cfg.episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {cfg.episodes!r}")
-    env_fields = (
-        OmegaConf.to_container(OmegaConf.structured(cfg.env)) if not isinstance(cfg.env, dict) else cfg.env
-    )
-    env_fields |= {"scenario": cfg.scenario, "num_drones": cfg.num_drones, "num_obstacles": cfg.num_obstacles}
+    env = cfg.env if isinstance(cfg.env, dict) else dataclasses.asdict(cfg.env)
+    env_fields = {
+        **env,
+        "scenario": cfg.scenario,
+        "num_drones": cfg.num_drones,
+        "num_obstacles": cfg.num_obstacles,
+    }
     env_cfg = build(EnvConfig, env_fields, "env")
     planner = make_planner(cfg)
     torch.set_num_threads(cfg.torch_threads)

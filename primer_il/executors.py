@@ -72,13 +72,14 @@ class SerialExecutor:
         return [self._one(obs) for obs in observations]
 
     def _one(self, obs: dict) -> Label:
-        for attempt in range(2):
-            try:
-                return self.expert.solve(obs)
-            except Exception as exc:
-                if attempt == 1:
-                    return _error_label(exc)
-        raise AssertionError("unreachable")
+        try:
+            return self.expert.solve(obs)
+        except Exception:
+            pass
+        try:  # the one retry
+            return self.expert.solve(obs)
+        except Exception as exc:
+            return _error_label(exc)
 
     def close(self) -> None:
         pass
@@ -183,7 +184,7 @@ class RayExecutor:
             if address is None:
                 kwargs["num_cpus"] = workers
             ray.init(address=address, **kwargs)
-        self._remote = ray.remote(num_cpus=1, max_restarts=1)(_LabelActor)
+        self._remote = ray.remote(num_cpus=1)(_LabelActor)
         self.make_expert = make_expert
         self.actors = [self._remote.remote(make_expert) for _ in range(workers)]
 
@@ -203,7 +204,7 @@ class RayExecutor:
             i, attempt, slot = running.pop(ref)
             try:
                 results[i] = ray.get(ref)
-            except Exception as exc:  # the actor raised or died (Ray restarts it once)
+            except Exception as exc:  # the actor raised, or died and is replaced
                 if isinstance(exc, ray.exceptions.RayActorError):
                     self.actors[slot] = self._remote.remote(self.make_expert)
                 if attempt >= 1:

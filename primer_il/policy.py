@@ -19,9 +19,8 @@ import torch
 from torch import nn
 
 from primer_env.core.trajectory import ACTION_DIM
-from primer_env.observation import OWN_DIM, SLOT_DIM
+from primer_env.observation import OBS_KEYS, OWN_DIM, SLOT_DIM
 
-OBS_KEYS = ("own", "obstacles", "obstacles_mask", "agents", "agents_mask")
 #: Floor of the input standardization's scale: an entry nearly constant in the training data
 #: (a box size, the height) must not turn a small change at test time into a huge input.
 MIN_STD = 0.05

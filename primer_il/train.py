@@ -51,15 +51,11 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
         def log(tag: str, value: float, step: int) -> None:
             writer.add_scalar(tag, value, step)
 
-        rounds = range(run.completed_rounds, settings.dagger.rounds)
-        for r in tqdm(
-            rounds, desc="DAgger rounds", initial=run.completed_rounds, total=settings.dagger.rounds
-        ):
-            run.run_round(r, log, tqdm)
+        def report(history: dict) -> None:
             writer.flush()
-            last = run.state["history"][-1]
-            tqdm.write(_round_line(last))
-        chosen = run.finish()
+            tqdm.write(_round_line(history))
+
+        chosen = run.run(log, tqdm, after_round=report)
         writer.close()
         print(f"final policy: round {chosen} (best held-out evaluation)")
     finally:

@@ -163,11 +163,13 @@ def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArra
     return q, y
 
 
-def duration_from_action(a: float) -> float:
-    return T_MIN + (float(a) + 1.0) * 0.5 * (T_MAX - T_MIN)
+def duration_from_action(a: float | FloatArray) -> float | FloatArray:
+    """Total time of the time entry ``a`` of an action (elementwise on arrays)."""
+    return T_MIN + (a + 1.0) * 0.5 * (T_MAX - T_MIN)
 
 
-def action_from_duration(duration: float) -> float:
+def action_from_duration(duration: float | FloatArray) -> float | FloatArray:
+    """Inverse of :func:`duration_from_action`."""
     return 2.0 * (duration - T_MIN) / (T_MAX - T_MIN) - 1.0
 
 
