@@ -76,10 +76,5 @@ def scene_from_observation(obs: dict) -> Scene:
     )
     decoded = {}
     for group in ("obstacles", "agents"):
-        rows = [
-            decode_ctrl(s) for s, m in zip(arrays[group], arrays[f"{group}_mask"], strict=True) if m > 0.5
-        ]
-        ctrl = np.array([r[0] for r in rows]).reshape(-1, 10, 3)
-        size = np.array([r[1] for r in rows]).reshape(-1, 3)
-        decoded[group] = (ctrl, size)
+        decoded[group] = decode_ctrl(arrays[group][arrays[f"{group}_mask"] > 0.5])
     return Scene(start, own[7:10] * GOAL_SCALE, *decoded["obstacles"], *decoded["agents"])

@@ -61,9 +61,13 @@ def fit_ctrl(samples: FloatArray) -> FloatArray:
 
 
 def decode_ctrl(slot: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Inverse of the slot encoding: control points in frame f ``(10, 3)`` and box size ``(3,)``."""
+    """Inverse of the slot encoding: control points in frame f ``(10, 3)`` and box size ``(3,)``.
+
+    Works on a stack of slots too: ``(..., 33)`` gives ``(..., 10, 3)`` and ``(..., 3)``.
+    """
     slot = np.asarray(slot, float)
-    return slot[:30].reshape(NUM_POS_CTRL, 3) * POS_SCALE, slot[30:33] * BOX_SCALE
+    ctrl = slot[..., :30].reshape((*slot.shape[:-1], NUM_POS_CTRL, 3))
+    return ctrl * POS_SCALE, slot[..., 30:33] * BOX_SCALE
 
 
 def observation_space(max_obstacles: int, max_agents: int) -> spaces.Dict:

@@ -5,7 +5,8 @@
 
 ``latency``: the student's per-replan compute at batch 1 on one thread: the network forward
 (observation to K candidates) and the shared selection, medians over observations recorded
-from seeded episodes; plus the per-drone cost of one batched forward over 8 and 32 drones.
+from seeded episodes; plus the per-drone cost of one batched forward over 8 and 32 drones. Both
+network precisions (int8 MLP, which flies by default, and fp32) are measured in the same run.
 ``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor
 in one run (each warmed up first, so NLP building and pool start-up are not counted).
 """
@@ -24,8 +25,9 @@ from experts.config import ExpertConfig
 from experts.expert import Expert
 from primer_env.baseline import straight_to_goal
 from primer_il.executors import ProcessExecutor, SerialExecutor
+from primer_il.inference import PRECISIONS, Precision
 from primer_il.planner import StudentPlanner
-from primer_il.policy import StudentPolicy, batch_observations
+from primer_il.policy import StudentPolicy
 
 
 def recorded_observations(n: int, scenario: str = "position_exchange", seed: int = 0) -> list[dict]:
@@ -47,10 +49,10 @@ def _median_ms(samples: list[float]) -> float:
     return 1e3 * float(np.median(samples))
 
 
-def latency(policy: StudentPolicy, samples: int) -> dict[str, float]:
+def latency(policy: StudentPolicy, samples: int, precision: Precision = "int8") -> dict[str, float]:
     """Median milliseconds of the network, the selection and both, batch 1, one thread."""
     torch.set_num_threads(1)
-    planner = StudentPlanner(policy)  # exactly what flies: its forward, then its selection
+    planner = StudentPlanner(policy, precision=precision)  # what flies: its forward, its selection
     observations = recorded_observations(samples)
     net, sel, total = [], [], []
     with torch.inference_mode():
@@ -75,7 +77,7 @@ def latency(policy: StudentPolicy, samples: int) -> dict[str, float]:
             per = []
             for start in range(0, len(observations) - batch + 1, batch):
                 t0 = time.perf_counter()
-                policy(batch_observations(observations[start : start + batch]))
+                planner.propose(observations[start : start + batch])
                 per.append((time.perf_counter() - t0) / batch)
             out[f"network_per_drone_batch{batch}_ms"] = _median_ms(per)
     return out
@@ -107,6 +109,7 @@ def main(argv: list[str] | None = None) -> None:
     lat = sub.add_parser("latency", help="student compute per replan")
     lat.add_argument("--checkpoint", default=None, help="a policy checkpoint (default: random weights)")
     lat.add_argument("--samples", type=int, default=500)
+    lat.add_argument("--precision", choices=("both", *PRECISIONS), default="both")
     lab = sub.add_parser("labeling", help="serial vs process executor")
     lab.add_argument("--workers", type=int, default=2)
     lab.add_argument("--states", type=int, default=48)
@@ -120,8 +123,9 @@ def main(argv: list[str] | None = None) -> None:
             policy = load_policy(args.checkpoint)
         else:
             policy = StudentPolicy()
-        result = latency(policy, args.samples)
+        precisions = PRECISIONS[::-1] if args.precision == "both" else (args.precision,)
         print(f"student latency, batch 1, 1 thread, {args.samples} observations (median ms):")
+        result = {f"{p}/{k}": v for p in precisions for k, v in latency(policy, args.samples, p).items()}
     else:
         if args.workers < 1 or args.states < 2 * args.workers:
             parser.error("--workers must be >= 1 and --states >= 2 x workers")

@@ -13,6 +13,11 @@ import torch
 from primer_il.dataset import atomic_write_bytes
 from primer_il.policy import PolicyConfig, StudentPolicy
 
+#: The policy shipped with the package (the default training run's ``policy.pt`` in half
+#: precision); ``pretrained/primer.json`` records where it came from. Loaded when no checkpoint
+#: is given to ``primer_il.evaluate`` or ``primer_il.benchmark``.
+PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "primer.pt"
+
 
 def save(path: str | os.PathLike, policy: StudentPolicy, **extra: Any) -> None:
     """Write the policy (its config and weights) and ``extra`` entries to ``path`` atomically."""
@@ -41,11 +46,51 @@ def load(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"checkpoint {str(path)!r} cannot be read: {type(exc).__name__}: {exc}") from None
 
 
-def load_policy(path: str | os.PathLike) -> StudentPolicy:
-    """The policy stored in a checkpoint or a final ``policy.pt``, in float32 eval mode."""
+def save_half(path: str | os.PathLike, policy: StudentPolicy) -> None:
+    """Write only the policy, its float weights in half precision (for shipping; 7 MB for K = 6)."""
+    buf = io.BytesIO()
+    state = {k: v.half() if v.is_floating_point() else v for k, v in policy.state_dict().items()}
+    torch.save({"policy_config": dataclasses.asdict(policy.config), "state_dict": state}, buf)
+    atomic_write_bytes(Path(path), buf.getvalue())
+
+
+def load_policy(path: str | os.PathLike | None = None) -> StudentPolicy:
+    """The policy stored in a checkpoint or a ``policy.pt`` (default: :data:`PRETRAINED`), in
+    float32 eval mode."""
+    if path is None:
+        if not PRETRAINED.is_file():
+            raise FileNotFoundError(f"the shipped policy {str(PRETRAINED)!r} is missing; pass a checkpoint")
+        path = PRETRAINED
     data = load(path)
     if "policy_config" not in data or "state_dict" not in data:
         raise ValueError(f"{str(path)!r} is not a primer policy checkpoint (no policy_config/state_dict)")
     policy = StudentPolicy(PolicyConfig(**data["policy_config"]))
     policy.load_state_dict({k: v.float() for k, v in data["state_dict"].items()})
     return policy.eval()
+
+
+def ship(policy_path: str | os.PathLike, note: str = "") -> Path:
+    """Replace the shipped policy with ``policy_path`` (half precision) and record its origin."""
+    import hashlib
+    import json
+    import time
+
+    policy = load_policy(policy_path)
+    save_half(PRETRAINED, policy)
+    info = {
+        "source": str(policy_path),
+        "shipped": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "sha256": hashlib.sha256(PRETRAINED.read_bytes()).hexdigest(),
+        "policy_config": dataclasses.asdict(policy.config),
+        "note": note,
+    }
+    atomic_write_bytes(PRETRAINED.with_suffix(".json"), (json.dumps(info, indent=1) + "\n").encode())
+    return PRETRAINED
+
+
+if __name__ == "__main__":  # python -m primer_il.checkpoint RUN_DIR/policy.pt ["note"]
+    import sys
+
+    if len(sys.argv) not in (2, 3):
+        sys.exit("usage: python -m primer_il.checkpoint POLICY.pt [NOTE]  (ships it as the default policy)")
+    print(f"shipped {ship(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else '')}")

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -43,6 +44,7 @@ from primer_il.policy import PolicyConfig, StudentPolicy
 from primer_il.trainer import fit, labeled_tensors
 
 BETA_SCHEDULES = ("linear", "exponential", "expert_only")
+LR_SCHEDULES = ("constant", "cosine")
 #: Training episodes of run seed s use seeds from s * SEED_STRIDE up; evaluation seeds must lie above.
 SEED_STRIDE = 100_000
 
@@ -61,6 +63,10 @@ class DaggerConfig:
         beta_decay: factor of the exponential schedule, in (0, 1).
         epochs: passes over the whole aggregated dataset per round.
         batch_size / lr / weight_decay: Adam mini-batch training.
+        lr_schedule: ``"constant"`` (``lr`` throughout) or ``"cosine"`` (each round's training
+            starts at ``lr`` and decays to ``lr_min`` along a half cosine; it restarts every round,
+            so new data is taken in at the full rate and a resumed run follows the same schedule).
+        lr_min: the cosine schedule's final learning rate, in (0, lr].
         alpha: weight of the yaw term of the loss (the paper's 70).
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
@@ -77,6 +83,8 @@ class DaggerConfig:
     epochs: int = 10
     batch_size: int = 256
     lr: float = 1e-3
+    lr_schedule: str = "constant"
+    lr_min: float = 1e-5
     weight_decay: float = 0.0
     alpha: float = 70.0
     mirror_prob: float = 0.5
@@ -98,12 +106,22 @@ class DaggerConfig:
             raise ValueError(f"dagger.beta_decay must be in (0, 1), got {self.beta_decay}")
         if not (np.isfinite(self.lr) and self.lr > 0):
             raise ValueError(f"dagger.lr must be a finite number > 0, got {self.lr}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"dagger.lr_schedule must be one of {LR_SCHEDULES}, got {self.lr_schedule!r}")
+        if not (np.isfinite(self.lr_min) and 0 < self.lr_min <= self.lr):
+            raise ValueError(f"dagger.lr_min must be in (0, lr = {self.lr}], got {self.lr_min}")
         if not (np.isfinite(self.weight_decay) and self.weight_decay >= 0):
             raise ValueError(f"dagger.weight_decay must be a finite number >= 0, got {self.weight_decay}")
         if not 0.0 <= self.mirror_prob <= 1.0:
             raise ValueError(f"dagger.mirror_prob must be in [0, 1], got {self.mirror_prob}")
         if not (np.isfinite(self.alpha) and self.alpha >= 0):
             raise ValueError(f"dagger.alpha must be a finite number >= 0, got {self.alpha}")
+
+    def lr_at(self, progress: float) -> float:
+        """The learning rate after a fraction ``progress`` in [0, 1] of a round's training."""
+        if self.lr_schedule == "constant":
+            return self.lr
+        return self.lr_min + 0.5 * (self.lr - self.lr_min) * (1.0 + math.cos(math.pi * progress))
 
     def beta(self, round_index: int) -> float:
         """The probability that the expert flies a decision in round ``round_index``."""
@@ -261,8 +279,9 @@ class DaggerRun:
                 log(f"train/{key}", val, self.state["step"])
 
         losses = fit(
-            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, rng, log_batch, d.mirror_prob
-        )
+            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, rng, log_batch,
+            d.mirror_prob, d.lr_at,
+        )  # fmt: skip
         trained = time.perf_counter()
         summary: dict[str, float] = {}
         if d.eval_episodes:

@@ -4,7 +4,8 @@
     python -m primer_il.evaluate planner=parm_star scenario=position_exchange num_drones=3
     python -m primer_il.evaluate checkpoint=PATH env.latency_mode=measured output=results.json
 
-``planner`` is ``primer`` (the student in ``checkpoint``), ``parm`` or ``parm_star`` (the experts of
+``planner`` is ``primer`` (the student in ``checkpoint``, by default the shipped policy
+:data:`primer_il.checkpoint.PRETRAINED`), ``parm`` or ``parm_star`` (the experts of
 ``configs/expert/``, with ``num_trajs`` solutions per replan). Seeds are ``seed .. seed+episodes-1``
 (the default ``seed`` is the training runs' first held-out seed). ``scenario``, ``num_drones``
 and ``num_obstacles`` set those env fields; any other env field is ``env.<field>=...``.
@@ -38,6 +39,7 @@ EnvSchema = mutable_schema(EnvConfig)
 class EvaluateConfig:
     checkpoint: str | None = None
     planner: str = "primer"
+    precision: str = "int8"
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -51,21 +53,26 @@ class EvaluateConfig:
 
 def make_planner(cfg: EvaluateConfig) -> Planner:
     """The planner named by ``cfg.planner``; raises ``ValueError``/``FileNotFoundError``."""
-    if cfg.planner not in PLANNERS:
-        raise ValueError(f"planner must be one of {PLANNERS}, got {cfg.planner!r}")
-    if cfg.planner == "primer":
+    return build_planner(cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision)
+
+
+def build_planner(
+    name: str, num_trajs: int = 1, checkpoint: str | None = None, precision: str = "int8"
+) -> Planner:
+    """``primer`` (the student in ``checkpoint``, default the shipped policy) or an expert
+    (``parm`` / ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
+    if name not in PLANNERS:
+        raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
+    if name == "primer":
         from primer_il.checkpoint import load_policy
         from primer_il.planner import StudentPlanner
 
-        if cfg.checkpoint is None:
-            raise ValueError("planner=primer needs checkpoint=PATH (a policy.pt or a round checkpoint)")
-        return StudentPlanner(load_policy(cfg.checkpoint))
+        return StudentPlanner(load_policy(checkpoint), precision=precision)
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 
-    data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{cfg.planner}.yaml"))
-    expert_cfg = ExpertConfig.from_dict({**data, "num_trajs": cfg.num_trajs})
-    return ExpertPlanner(Expert(expert_cfg))
+    data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
+    return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": num_trajs})))
 
 
 def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
@@ -97,7 +104,7 @@ def main(argv: list[str] | None = None) -> None:
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.evaluate: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    what = cfg.planner if cfg.planner != "primer" else f"primer ({cfg.checkpoint})"
+    what = cfg.planner if cfg.planner != "primer" else f"primer ({cfg.checkpoint or 'shipped policy'})"
     print(f"planner={what} scenario={cfg.scenario} episodes={cfg.episodes} seeds={cfg.seed}..")
     print("| seed | " + " | ".join(SUMMARY_KEYS) + " |")
     print("|---" * (len(SUMMARY_KEYS) + 1) + "|")

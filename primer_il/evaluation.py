@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from typing import Any, Protocol
 
 import numpy as np
@@ -22,16 +22,35 @@ SUMMARY_KEYS = (
 )  # fmt: skip
 
 
-def fly(planner: Planner, env_kwargs: dict, seeds: Iterable[int]) -> list[dict[str, float]]:
-    """One episode per seed with ``planner`` deciding for every due drone; each episode's metrics."""
+def fly(
+    planner: Planner,
+    env_kwargs: dict,
+    seeds: Iterable[int],
+    on_episode: Callable[[int, dict[str, float], Any], None] | None = None,
+) -> list[dict[str, float]]:
+    """One episode per seed with ``planner`` deciding for every due drone; each episode's metrics.
+
+    ``on_episode(seed, metrics, env)`` (if given) is called after each episode, before the next
+    reset (the env still holds the finished episode).
+
+    A planner with a ``warm_up(observations)`` method gets the first episode's initial
+    observations before any step, so one-time set-up (building NLPs, compiling) is not reported
+    as the first plans' compute time.
+    """
     env = primer_env.parallel_env(**env_kwargs)
     results = []
+    warm = not hasattr(planner, "warm_up")
     try:
         for seed in seeds:
             obs, infos = env.reset(seed=int(seed))
+            if not warm:
+                planner.warm_up(obs)
+                warm = True
             while env.agents:
                 obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
             results.append({"seed": float(seed), **env.metrics()})
+            if on_episode is not None:
+                on_episode(int(seed), results[-1], env)
     finally:
         env.close()
     return results

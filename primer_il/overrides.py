@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Collection
 from pathlib import Path
+from typing import Any
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
@@ -72,8 +73,15 @@ def _check_key(schema: DictConfig, key: str) -> None:
     node = schema
     parts = key.split(".")
     for depth, part in enumerate(parts):
+        if isinstance(node, DictConfig) and _free_form(node):
+            return  # a dict[str, Any] field: its keys are checked where the values are used
         if not isinstance(node, DictConfig) or part not in node:
             where = ".".join(parts[:depth]) or "the config"
             accepted = ", ".join(node.keys()) if isinstance(node, DictConfig) else "no sub-keys"
             raise ConfigError(f"unknown config key {key!r}; {where} accepts: {accepted}")
         node = node[part]
+
+
+def _free_form(node: DictConfig) -> bool:
+    """Whether ``node`` is an untyped mapping (``dict[str, Any]`` in the schema)."""
+    return node._metadata.object_type in (None, dict) and node._metadata.element_type is Any

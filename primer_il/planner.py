@@ -6,11 +6,11 @@ import time
 from typing import Any
 
 import numpy as np
-import torch
 
 from experts.config import ExpertConfig
 from experts.selection import select
-from primer_il.policy import StudentPolicy, batch_observations
+from primer_il.inference import InferencePolicy, Precision
+from primer_il.policy import StudentPolicy
 
 
 class StudentPlanner:
@@ -21,18 +21,29 @@ class StudentPlanner:
     :func:`experts.selection.select` (a candidate, or a slowed-down candidate) and reports its
     compute time to the env: the batched forward's time divided among the drones in the batch,
     plus the drone's own selection.
+
+    The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
+    construction (``precision`` ``"int8"`` by default, or ``"fp32"``).
     """
 
-    def __init__(self, policy: StudentPolicy, selection_config: ExpertConfig | None = None) -> None:
-        self.policy = policy.eval()
+    def __init__(
+        self,
+        policy: StudentPolicy,
+        selection_config: ExpertConfig | None = None,
+        precision: Precision = "int8",
+    ) -> None:
+        self.network = InferencePolicy(policy, precision)
         self.selection_config = selection_config
         self.last_compute_time: dict[str, float] = {}
 
-    @torch.inference_mode()
+    def warm_up(self, observations: dict[str, dict]) -> None:
+        """Run the network and the selection once (first calls compile and allocate)."""
+        for obs in observations.values():
+            self.choose(obs, self.propose([obs])[0])
+
     def propose(self, observations: list[dict]) -> np.ndarray:
         """Candidates ``(n, K, 22)`` (float64, within [-1, 1]) for ``n`` observations."""
-        out = self.policy(batch_observations(observations)).double().numpy()
-        return np.clip(out, -1.0, 1.0)
+        return self.network(observations)
 
     def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray:
         return select(obs, candidates, self.selection_config)

@@ -29,20 +29,24 @@ def fit(
     rng: np.random.Generator,
     log: Callable[[dict[str, float]], None] | None = None,
     mirror_prob: float = 0.0,
+    lr_at: Callable[[float], float] | None = None,
 ) -> dict[str, float]:
     """``epochs`` passes over ``data`` (from :func:`labeled_tensors`) in shuffled mini-batches.
 
     With ``mirror_prob > 0`` each sample of a batch is reflected (:mod:`primer_il.augment`) with
     that probability.
 
-    ``log`` receives the batch's loss terms after every optimizer step. Returns the mean loss
-    terms of the last epoch.
+    ``lr_at(progress)`` (if given) sets the learning rate before each step from the fraction of
+    this call's steps already taken. ``log`` receives the batch's loss terms after every optimizer
+    step. Returns the mean loss terms of the last epoch.
     """
     num = len(data["own"])
     if num == 0:
         raise ValueError("no labeled samples to train on (every expert label failed)")
     policy.train()
     last: dict[str, list[float]] = {}
+    steps_per_epoch = -(-num // batch_size)
+    step, total_steps = 0, epochs * steps_per_epoch
     for _ in range(epochs):
         last = {"loss": [], "loss_pos": [], "loss_yaw": [], "loss_time": []}
         order = torch.from_numpy(rng.permutation(num))
@@ -53,6 +57,10 @@ def fit(
                 batch = mirror(batch, torch.from_numpy(rng.random(len(idx)) < mirror_prob))
             pred = policy({k: batch[k] for k in OBS_KEYS})
             terms = hungarian_loss(pred, batch["expert_actions"], batch["expert_mask"], alpha)
+            if lr_at is not None:
+                for group in optimizer.param_groups:
+                    group["lr"] = lr_at(step / total_steps)
+            step += 1
             optimizer.zero_grad(set_to_none=True)
             terms.total.backward()
             optimizer.step()

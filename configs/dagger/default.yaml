@@ -7,6 +7,8 @@ beta_rounds: 4          # beta: 1, 0.75, 0.5, 0.25, then 0
 epochs: 25              # passes over all data so far, each round
 batch_size: 64
 lr: 1.0e-3
+lr_schedule: cosine    # each round decays 1e-3 -> 1e-5 (fits the aggregated data better than constant)
+lr_min: 1.0e-5
 alpha: 70.0             # yaw weight of the loss (applied)
 mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
 eval_episodes: 10

@@ -26,6 +26,7 @@ With ``enabled=False`` a plan is committed as soon as it is available (if not la
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -95,6 +96,10 @@ class Deconflictor:
         self._t_decision = 0.0
         self._checked: dict[int, Plan] = {}
         self.t_status = 0.0  # sim time of the last status change
+        #: Wall-clock seconds spent in conflict tests (check and delay check) and the number of
+        #: plans submitted, over this deconflictor's life: benchmarks report their ratio.
+        self.check_seconds = 0.0
+        self.submitted = 0
 
     # -- lifecycle ---------------------------------------------------------------------------
     def start(self, plan: Plan, t: float, bus: MessageBus) -> None:
@@ -122,6 +127,7 @@ class Deconflictor:
         self._t_a = float(t_a)
         self._t_avail = float(t_avail)
         self.status = PlanStatus.COMPUTING
+        self.submitted += 1
 
     # -- events ------------------------------------------------------------------------------
     def receive(self, msg: Message, t: float, bus: MessageBus) -> PlanStatus | None:
@@ -174,6 +180,13 @@ class Deconflictor:
         message carries the very plan that was announced as candidate); the checked plans stay
         referenced so their identities remain unique.
         """
+        started = time.perf_counter()
+        try:
+            return self._test(messages)
+        finally:
+            self.check_seconds += time.perf_counter() - started
+
+    def _test(self, messages: tuple[TrajectoryMessage, ...]) -> bool:
         checked, margin = self._checked, self._margin_tuple
         bounds = trajectory_bounds(self._new)
         others = []

@@ -17,7 +17,10 @@ from primer_il.curves import read_scalars
 from primer_il.dagger import final_round
 from primer_il.dataset import FIELDS, ShardStore
 
-TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1"]
+# IPOPT's CPU-time budget (1 s per solve by default) is lifted: on a loaded machine a solve near
+# the budget could time out in one run and not in the other, and the resume test compares runs.
+TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1",
+        "expert.max_cpu_time=60"]  # fmt: skip
 
 
 def _train(*args, **kwargs):
@@ -104,6 +107,8 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("executor=threads", "executor"),
         ("env.sim_dt=-0.01", "sim_dt"),
         ("expert.num_trajs=7", "num_trajs"),
+        ("dagger.lr_schedule=step", "dagger.lr_schedule"),
+        ("dagger.lr_min=0.1", "dagger.lr_min"),
     ],
 )
 def test_bad_config_fails_at_start_with_one_line(override, named, tmp_path):

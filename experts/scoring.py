@@ -1,0 +1,155 @@
+"""The compiled inner loop of the shared selection: score candidates sample by sample.
+
+:mod:`experts.selection` decodes the scene and the candidates' control points (NumPy) and calls
+:func:`score_candidates`, which walks every candidate's samples once and accumulates its cost,
+collision depth, limit excess and peak limit ratio (the quantities are defined in
+:mod:`experts.selection`). It is compiled with Numba because a replan scores only a handful of
+short candidates: as NumPy array code the work is a hundred small calls whose fixed overhead,
+not arithmetic, is the cost (about 0.5 ms against about 0.03 ms here). The first call in a fresh
+environment compiles it (a few seconds, then cached on disk).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, fastmath=False)
+def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - compiled
+    """Centre of slot ``slot`` at time ``t`` (held after the horizon), written into ``out``."""
+    num_seg = seg_mats.shape[0]
+    s = min(t, horizon) * (num_seg / horizon)
+    seg = min(int(s), num_seg - 1)
+    u = s - seg
+    for c in range(3):
+        out[c] = 0.0
+    for j in range(seg_mats.shape[2]):
+        mat = seg_mats[seg]
+        w = mat[0, j] + u * (mat[1, j] + u * (mat[2, j] + u * mat[3, j]))
+        for c in range(3):
+            out[c] += w * ctrl[slot, seg + j, c]
+
+
+@njit(cache=True, fastmath=False)
+def score_candidates(
+    actions,  # (k, 22) normalized actions (primer_env.core.trajectory)
+    start,  # (7,) velocity, acceleration, yaw rate at the start (position and yaw are 0)
+    goal,  # (3,)
+    slot_ctrl,  # (n, 10, 3) obstacles first, then agents
+    slot_half,  # (n, 3) inflated half sizes
+    num_obstacles,  # the first slots that are obstacles (they enter the FOV term)
+    basis_pos,  # (4, m, 10) unit-duration basis values, derivative orders 0..3
+    basis_yaw,  # (3, m, 9) orders 0..2
+    quad,  # (m,) quadrature weights for a unit duration
+    seg_mats,  # (num_seg, 4, 4) power-basis matrices of the slot splines
+    horizon,  # the slot splines' duration
+    pos_start_inv,  # (3, 3) first three position control points from (p0, v0 T, a0 T^2)
+    yaw_start_inv,  # (2, 2) first two yaw control points from (yaw0, yaw_rate0 T)
+    layout,  # (4,) T_MIN, T_MAX, POS_SCALE, YAW_SCALE
+    limits,  # (4,) v, a, j, yaw rate
+    weights,  # (4,) yaw, final, time, fov
+    cos_half_fov,
+    gravity,
+):  # pragma: no cover - compiled
+    """Per candidate: ``cost, collision, violation, peak_ratio``, each ``(k,)``."""
+    k = actions.shape[0]
+    num_pos, num_yaw = basis_pos.shape[2], basis_yaw.shape[2]
+    t_min, t_max, pos_scale, yaw_scale = layout[0], layout[1], layout[2], layout[3]
+    pos = np.zeros((num_pos, 3))
+    yaw = np.zeros(num_yaw)
+    m = quad.shape[0]
+    n = slot_ctrl.shape[0]
+    cost = np.zeros(k)
+    collision = np.zeros(k)
+    violation = np.zeros(k)
+    peak = np.zeros(k)
+    deriv = np.zeros((4, 3))
+    centre = np.zeros(3)
+    exponents = (1.0, 1.0 / 2.0, 1.0 / 3.0)
+    for c in range(k):
+        T = t_min + (actions[c, 21] + 1.0) * 0.5 * (t_max - t_min)
+        # Control points (the layout of primer_env.core.trajectory): three from the start state,
+        # five free ones, the last repeated twice (zero end velocity and acceleration).
+        for ax in range(3):
+            rhs1, rhs2 = start[ax] * T, start[3 + ax] * T * T
+            for r in range(3):
+                pos[r, ax] = pos_start_inv[r, 1] * rhs1 + pos_start_inv[r, 2] * rhs2
+            for r in range(3, num_pos):
+                pos[r, ax] = actions[c, 3 * (min(r, 7) - 3) + ax] * pos_scale
+        for r in range(2):
+            yaw[r] = yaw_start_inv[r, 1] * start[6] * T
+        for r in range(2, num_yaw):
+            yaw[r] = actions[c, 15 + min(r, 7) - 2] * yaw_scale
+        yaw_cost = 0.0
+        fov_cost = 0.0
+        worst = 0.0
+        for i in range(m):
+            t = T * i / (m - 1)
+            for order in range(4):
+                scale = T**-order
+                for ax in range(3):
+                    acc = 0.0
+                    for j in range(num_pos):
+                        acc += basis_pos[order, i, j] * pos[j, ax]
+                    deriv[order, ax] = acc * scale
+            psi = 0.0
+            psi_rate = 0.0
+            psi_acc = 0.0
+            for j in range(num_yaw):
+                psi += basis_yaw[0, i, j] * yaw[j]
+                psi_rate += basis_yaw[1, i, j] * yaw[j]
+                psi_acc += basis_yaw[2, i, j] * yaw[j]
+            psi_rate /= T
+            psi_acc /= T * T
+            # Limits, per axis: v, a, j (orders 1..3), then the yaw rate.
+            for order in range(1, 4):
+                for ax in range(3):
+                    r = abs(deriv[order, ax]) / limits[order - 1]
+                    if r > 1.0:
+                        violation[c] += r - 1.0
+                    worst = max(worst, r ** exponents[order - 1])
+            r = abs(psi_rate) / limits[3]
+            if r > 1.0:
+                violation[c] += r - 1.0
+            worst = max(worst, r)
+            yaw_cost += quad[i] * psi_acc * psi_acc
+            px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]
+            if num_obstacles > 0:
+                # Camera (body x) axis: the minimal rotation e_z -> thrust axis, then the yaw.
+                xi0, xi1, xi2 = deriv[2, 0], deriv[2, 1], deriv[2, 2] + gravity
+                norm = np.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+                if norm > 1e-9:
+                    za, zb, zc = xi0 / norm, xi1 / norm, xi2 / norm
+                else:
+                    za, zb, zc = 0.0, 0.0, 1.0
+                cy, sy = np.cos(psi), np.sin(psi)
+                if zc < -1.0 + 1e-9:  # thrust straight down: the flipped chart
+                    ex, ey, ez = cy, -sy, 0.0
+                else:
+                    inv = 1.0 / max(1.0 + zc, 1e-9)
+                    lam = za * cy + zb * sy
+                    ex, ey, ez = cy - lam * za * inv, sy - lam * zb * inv, -lam
+                rate = 0.0
+                for o in range(num_obstacles):
+                    _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+                    rx, ry, rz = centre[0] - px, centre[1] - py, centre[2] - pz
+                    dist = max(np.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
+                    f = cos_half_fov - (rx * ex + ry * ey + rz * ez) / dist
+                    rate += f * f * f
+                fov_cost += quad[i] * rate
+            for o in range(n):
+                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+                depth = min(
+                    slot_half[o, 0] - abs(px - centre[0]),
+                    slot_half[o, 1] - abs(py - centre[1]),
+                    slot_half[o, 2] - abs(pz - centre[2]),
+                )
+                if depth > 0.0:
+                    collision[c] += depth
+        final = 0.0
+        for ax in range(3):
+            final += (deriv[0, ax] - goal[ax]) ** 2  # deriv holds the last sample now
+        cost[c] = weights[0] * T * yaw_cost + weights[1] * final + weights[2] * T + weights[3] * T * fov_cost
+        peak[c] = worst
+    return cost, collision, violation, peak

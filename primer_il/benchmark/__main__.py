@@ -1,0 +1,102 @@
+"""Regenerate the paper's tables beside ours: ``python -m primer_il.benchmark suite=NAME``.
+
+    python -m primer_il.benchmark suite=paper_single             # PRIMER vs PARM*, one trefoil
+    python -m primer_il.benchmark suite=paper_multi               # the position-exchange table
+    python -m primer_il.benchmark suite=speed                     # expert / student compute ratio
+    python -m primer_il.benchmark suite=scale                     # 1..32 drones, 2..16 obstacles
+    python -m primer_il.benchmark suite=paper_multi quick=true    # 2 seeds per cell
+    python -m primer_il.benchmark suite=scale run_dir=runs/benchmark/scale/2026-12-13_20-00-00  # resume
+
+Writes ``results.json``, ``results.csv``, ``results.md`` and PNG figures under
+``runs/benchmark/<suite>/<date-time>/`` and copies them to ``docs/results/<suite>/``. Every
+finished episode is logged first (``episodes.jsonl``): a killed run given the same ``run_dir``
+resumes without flying an episode twice. The student is the shipped policy unless
+``checkpoint=PATH`` is given.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
+from omegaconf import OmegaConf
+from tqdm import tqdm
+
+from primer_il.benchmark import figures, report, video
+from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, settings
+from primer_il.benchmark.episodes import EpisodeLog
+from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs
+from primer_il.overrides import ConfigError, preflight
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIG_DIR = str(ROOT / "configs" / "benchmark")
+
+
+def compose_config(args: list[str]) -> BenchmarkConfig:
+    ConfigStore.instance().store(name="benchmark_schema", node=BenchmarkConfig)
+    args = preflight(args, CONFIG_DIR, BenchmarkConfig, groups=("suite",))
+    with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
+        node = compose(config_name="benchmark", overrides=args)
+    return OmegaConf.to_object(node)
+
+
+def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
+    """Run the configured suite; returns its output directory and result."""
+    s = settings(cfg)
+    if s.name not in SUITES:
+        raise ValueError(f"suite.name must be one of {sorted(SUITES)}, got {s.name!r}")
+    out = (
+        Path(cfg.run_dir)
+        if cfg.run_dir
+        else Path(cfg.output_root) / s.name / time.strftime("%Y-%m-%d_%H-%M-%S")
+    )
+    out.mkdir(parents=True, exist_ok=True)
+    log = EpisodeLog(out / "episodes.jsonl")
+    print(f"benchmark {s.name}: {out} ({len(log)} episodes already done; resume with run_dir={out})")
+    bar = tqdm(desc=s.name, unit=" ep", dynamic_ncols=True)
+    result = SUITES[s.name](s, log, lambda what: (bar.set_postfix_str(what[-40:]), bar.update()))
+    bar.close()
+    written = _figures(s, result, out)
+    report.write(out, s, result, command, written)
+    if cfg.publish:
+        report.publish(out, ROOT / "docs" / "results" / s.name)
+    return out, result
+
+
+def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
+    if s.name in ("paper_single", "paper_multi"):
+        written = figures.flight_figures(result, out)
+    elif s.name == "scale":
+        written = figures.scale_figures(result, out)
+    else:
+        written = figures.speed_figure(result, out)
+    if s.video:
+        from primer_il.evaluate import build_planner
+
+        cell = s.cells[-1]  # the largest environment of the suite
+        fields = {k: v for k, v in cell.items() if k != "label"}
+        planner = build_planner("primer", 6, s.checkpoint, s.precision)
+        video.record(planner, env_kwargs(s.env, **fields), s.seeds[0], out / "exchange.gif")
+        written.append(str(out / "exchange.gif"))
+    return written
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = sys.argv[1:] if argv is None else argv
+    command = "python -m primer_il.benchmark " + " ".join(shlex.quote(a) for a in args)
+    try:
+        cfg = compose_config(args)
+        out, result = run(cfg, command.strip())
+    except (ConfigError, ValueError, FileNotFoundError) as exc:
+        print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    print(report.markdown_table(result.columns, result.rows))
+    print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if cfg.publish else ""))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,173 @@
+"""Configuration of ``python -m primer_il.benchmark``: the Hydra schema and its validated form.
+
+``configs/benchmark/benchmark.yaml`` picks a suite from ``configs/benchmark/suite/``. Each suite
+file sets the fields of :class:`SuiteSchema` it uses and, under ``quick:``, the values that
+replace them when ``quick=true``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+from primer_env.config import EnvConfig
+from primer_il.inference import PRECISIONS
+
+PLANNER_LABELS = {"primer": "PRIMER", "parm": "PARM", "parm_star": "PARM*"}
+
+
+@dataclass(frozen=True)
+class PlannerSpec:
+    """A planner of a table: ``name`` (``primer``, ``parm``, ``parm_star``), trajectories per replan."""
+
+    name: str
+    trajs: int
+
+    def __post_init__(self) -> None:
+        if self.name not in PLANNER_LABELS:
+            raise ValueError(
+                f"suite.planners: name must be one of {sorted(PLANNER_LABELS)}, got {self.name!r}"
+            )
+        if not isinstance(self.trajs, int) or not 1 <= self.trajs <= 6:
+            raise ValueError(f"suite.planners: trajs must be an integer in [1, 6], got {self.trajs!r}")
+
+    @property
+    def label(self) -> str:
+        return PLANNER_LABELS[self.name]
+
+
+@dataclass
+class SuiteSchema:
+    """Fields of the suite files (each suite reads the ones it needs)."""
+
+    name: str = "paper_multi"
+    env: dict[str, Any] = field(default_factory=dict)
+    cells: list[Any] = field(default_factory=list)
+    planners: list[Any] = field(default_factory=list)
+    observations: int = 100
+    expert_trajs: list[int] = field(default_factory=lambda: [1, 6])
+    batch_drones: list[int] = field(default_factory=lambda: [1, 8, 32])
+    swarm_time: float = 8.0
+    drones: list[int] = field(default_factory=lambda: [1, 3, 8, 16, 32])
+    obstacles: list[int] = field(default_factory=lambda: [2, 4, 8, 16])
+    radius_per_drone: float = 0.25
+    expert_max_drones: int = 3
+    video: bool = False
+    quick: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class BenchmarkConfig:
+    """The command line (``python -m primer_il.benchmark suite=... quick=true ...``).
+
+    Args:
+        suite: the suite (a file of ``configs/benchmark/suite/``).
+        checkpoint: the student (default: the shipped policy).
+        precision: the student's MLP precision, ``int8`` or ``fp32``.
+        quick: fewer seeds and smaller settings (the suite's ``quick:`` block).
+        seeds: episodes per cell (``quick`` uses the suite's ``quick.seeds``, default 2).
+        seed: the first episode seed.
+        run_dir: the output directory; an existing one is resumed (its finished episodes are kept).
+        output_root: where new runs go (``<root>/<suite>/<date-time>/``).
+        publish: copy the results to ``docs/results/<suite>/``.
+    """
+
+    suite: SuiteSchema = field(default_factory=SuiteSchema)
+    checkpoint: str | None = None
+    precision: str = "int8"
+    quick: bool = False
+    seeds: int = 20
+    seed: int = 3_000_000_000
+    run_dir: str | None = None
+    output_root: str = "runs/benchmark"
+    publish: bool = True
+
+
+@dataclass(frozen=True)
+class SuiteSettings:
+    """What a suite runs with, validated (built by :func:`settings`)."""
+
+    name: str
+    env: dict[str, Any]
+    cells: list[dict[str, Any]]
+    planners: list[PlannerSpec]
+    seeds: list[int]
+    seed: int
+    checkpoint: str | None
+    precision: str
+    observations: int
+    expert_trajs: list[int]
+    batch_drones: list[int]
+    swarm_time: float
+    drones: list[int]
+    obstacles: list[int]
+    radius_per_drone: float
+    expert_max_drones: int
+    video: bool
+    quick: bool
+
+
+def _positive_ints(name: str, values: Any) -> list[int]:
+    values = list(values)
+    if not values or any(not isinstance(v, int) or isinstance(v, bool) or v < 1 for v in values):
+        raise ValueError(f"suite.{name} must be a non-empty list of integers >= 1, got {values!r}")
+    return values
+
+
+def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
+    """Validate the composed config; raises ``ValueError`` naming the field."""
+    data = cfg if isinstance(cfg, dict) else dataclasses.asdict(cfg)
+    suite = dict(data["suite"])
+    quick = bool(data["quick"])
+    replaced = dict(suite.pop("quick", None) or {})
+    if not isinstance(data["seeds"], int) or data["seeds"] < 1:
+        raise ValueError(f"seeds must be an integer >= 1, got {data['seeds']!r}")
+    seeds = replaced.pop("seeds", 2) if quick else data["seeds"]
+    unknown = set(replaced) - {f.name for f in dataclasses.fields(SuiteSchema)}
+    if unknown:
+        raise ValueError(f"suite.quick has unknown fields {sorted(unknown)}")
+    if quick:
+        suite.update(replaced)
+    if not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"suite.quick.seeds must be an integer >= 1, got {seeds!r}")
+    seed = data["seed"]
+    if not isinstance(seed, int) or not 0 <= seed <= 2**32 - 1 - seeds:
+        raise ValueError(f"seed must be an integer in [0, 2**32 - 1 - seeds], got {seed!r}")
+    if data["precision"] not in PRECISIONS:
+        raise ValueError(f"precision must be one of {PRECISIONS}, got {data['precision']!r}")
+    env = dict(suite["env"])
+    EnvConfig(**env)  # a bad env field fails here, named by EnvConfig
+    cells = [dict(c) for c in suite["cells"]]
+    for cell in cells:
+        if "label" not in cell:
+            raise ValueError(f"suite.cells: every cell needs a label, got {cell!r}")
+        EnvConfig(**{**env, **{k: v for k, v in cell.items() if k != "label"}})
+    planners = [PlannerSpec(str(p["name"]), p.get("trajs", 1)) for p in suite["planners"]]
+    for name in ("radius_per_drone", "swarm_time"):
+        if not float(suite[name]) > 0:
+            raise ValueError(f"suite.{name} must be > 0, got {suite[name]!r}")
+    if not isinstance(suite["expert_max_drones"], int) or suite["expert_max_drones"] < 0:
+        raise ValueError(
+            f"suite.expert_max_drones must be an integer >= 0, got {suite['expert_max_drones']!r}"
+        )
+    return SuiteSettings(
+        name=str(suite["name"]),
+        env=env,
+        cells=cells,
+        planners=planners,
+        seeds=list(range(seed, seed + seeds)),
+        seed=seed,
+        checkpoint=data["checkpoint"],
+        precision=data["precision"],
+        observations=_positive_ints("observations", [suite["observations"]])[0],
+        expert_trajs=_positive_ints("expert_trajs", suite["expert_trajs"]),
+        batch_drones=_positive_ints("batch_drones", suite["batch_drones"]),
+        swarm_time=float(suite["swarm_time"]),
+        drones=_positive_ints("drones", suite["drones"]),
+        obstacles=_positive_ints("obstacles", suite["obstacles"]),
+        radius_per_drone=float(suite["radius_per_drone"]),
+        expert_max_drones=suite["expert_max_drones"],
+        video=bool(suite["video"]),
+        quick=quick,
+    )

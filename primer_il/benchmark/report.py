@@ -1,0 +1,117 @@
+"""Result files of a suite: ``results.json``, ``results.csv`` and ``results.md`` (ours beside the paper's)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import shutil
+from pathlib import Path
+from typing import Any
+
+from primer_il.benchmark.config import SuiteSettings
+from primer_il.benchmark.paper import PAPER_MULTI, PAPER_SINGLE, PAPER_SPEEDUP
+from primer_il.benchmark.suites import SuiteResult
+
+#: Column headers of the Markdown tables.
+HEADERS = {
+    "env": "env", "planner": "planner", "trajs": "trajs", "runs": "runs", "cost": "avg cost",
+    "compute_ms": "compute [ms]", "success": "success [%]", "obst_failure": "obst. failure [%]",
+    "dyn_failure": "dyn. failure [%]", "travel_time": "travel [s]", "fov_rate": "FOV [%]",
+    "max_cont_fov_frames": "max cont. FOV frames", "transl_viol": "transl. viol. [%]",
+    "yaw_viol": "yaw viol. [%]", "collisions_dd": "drone-drone coll.", "collisions_do": "drone-obst. coll.",
+    "what": "what", "drones": "drones", "obstacles": "obstacles", "median_ms": "median [ms]",
+    "ratio": "ratio to PRIMER", "network_selection_ms": "network + selection [ms]", "check_ms": "check [ms]",
+    "compute_ms_per_drone": "compute per drone [ms]",
+}  # fmt: skip
+
+
+def machine() -> str:
+    """The CPU model and core count (for the result files)."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "-"
+        return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.3e}"
+    return str(value)
+
+
+def markdown_table(columns: list[str], rows: list[dict[str, Any]]) -> str:
+    lines = ["| " + " | ".join(HEADERS.get(c, c) for c in columns) + " |", "|---" * len(columns) + "|"]
+    lines += ["| " + " | ".join(_fmt(row.get(c, "")) for c in columns) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def paper_table(suite: str) -> tuple[list[str], list[dict[str, Any]]] | None:
+    if suite == "paper_single":
+        return ["planner", "cost", "compute_ms", "success", "obst_failure", "dyn_failure"], PAPER_SINGLE
+    if suite == "paper_multi":
+        return ["env", "planner", "trajs", "compute_ms", "success", "travel_time", "fov_rate",
+                "max_cont_fov_frames", "transl_viol", "yaw_viol"], PAPER_MULTI  # fmt: skip
+    return None
+
+
+def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figures: list[str]) -> None:
+    """Write the three result files into ``out``."""
+    payload = {
+        "suite": s.name, "command": command, "quick": s.quick, "seeds": s.seeds,
+        "checkpoint": s.checkpoint or "shipped policy (primer_il/pretrained/primer.pt)",
+        "precision": s.precision, "machine": machine(),
+        "columns": result.columns, "rows": result.rows, "notes": result.notes,
+        "episodes": {k: [{kk: vv for kk, vv in e.items() if kk != "compute_times_ms"} for e in eps]
+                     for k, eps in result.episodes.items()},
+    }  # fmt: skip
+    (out / "results.json").write_text(json.dumps(payload, indent=1, default=float))
+    with open(out / "results.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=result.columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(result.rows)
+    seeds = f"{s.seeds[0]}..{s.seeds[-1]}" if len(s.seeds) > 1 else str(s.seeds[0])
+    text = [
+        f"# Benchmark `{s.name}`{' (quick)' if s.quick else ''}",
+        "",
+        f"Command: `{command}`",
+        "",
+        f"{len(s.seeds)} episode(s) per cell, seeds {seeds}; student: {payload['checkpoint']}, "
+        f"MLP precision {s.precision}; machine: {payload['machine']}, one thread per planner.",
+        "",
+        "## Ours",
+        "",
+        markdown_table(result.columns, result.rows),
+    ]
+    paper = paper_table(s.name)
+    if paper is not None:
+        text += ["", "## The paper's (i9-9900K, 16 threads)", "", markdown_table(*paper)]
+    if s.name == "speed":
+        text += [
+            "",
+            f"The paper's headline ratio: {PAPER_SPEEDUP:.0f}x (PARM* 4495.8 ms / PRIMER 0.8008 ms).",
+        ]
+    if result.notes:
+        text += ["", "## Notes", "", *[f"- {n}" for n in result.notes]]
+    if figures:
+        text += ["", "## Figures", "", *[f"![{Path(f).stem}]({Path(f).name})" for f in figures]]
+    (out / "results.md").write_text("\n".join(text) + "\n")
+
+
+def publish(out: Path, docs: Path) -> None:
+    """Copy a run's result files and figures to ``docs`` (replacing the previous ones)."""
+    if docs.exists():
+        shutil.rmtree(docs)
+    docs.mkdir(parents=True)
+    for path in out.iterdir():
+        if path.suffix in {".json", ".csv", ".md", ".png", ".gif"} and path.name != "episodes.jsonl":
+            shutil.copy2(path, docs / path.name)

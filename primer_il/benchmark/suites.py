@@ -1,0 +1,254 @@
+"""The benchmark suites: what each one flies or times, and the rows of its table.
+
+Every suite takes the validated :class:`~primer_il.benchmark.config.SuiteSettings`, the run's
+:class:`~primer_il.benchmark.episodes.EpisodeLog` (so a killed run resumes where it stopped) and a
+progress callback, and returns a :class:`SuiteResult`: the table rows, the per-episode records
+and the raw samples the figures are drawn from.
+
+Metric definitions are DESIGN section 5 (``env.metrics()``). Rates are given in percent. The
+"obstacle failure" of an episode is any drone-obstacle collision; its "dynamic failure" is any
+sample over the translational or yaw-rate limits. Compute times are the per-replan wall-clock
+times the planners reported to the env (one thread); a cell's figure is their median.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+import primer_env
+from primer_env.config import EnvConfig
+from primer_il.benchmark.config import PlannerSpec, SuiteSettings
+from primer_il.benchmark.episodes import EpisodeLog
+from primer_il.evaluate import build_planner
+from primer_il.evaluation import fly
+
+Progress = Callable[[str], None]
+
+
+@dataclass
+class SuiteResult:
+    """A suite's table (``rows`` with ``columns``) and what the figures need."""
+
+    columns: list[str]
+    rows: list[dict[str, Any]]
+    episodes: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    samples: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
+    """Validated env keyword arguments (raises ``ValueError`` naming a bad field)."""
+    return dataclasses.asdict(EnvConfig(**{**base, **fields}))
+
+
+def fly_cell(
+    log: EpisodeLog, key: str, spec: PlannerSpec, s: SuiteSettings, env_kwargs: dict, progress: Progress
+) -> list[dict[str, Any]]:
+    """The episodes of one (environment, planner) cell, flying only those not in ``log``."""
+    todo = [seed for seed in s.seeds if log.get(key, seed) is None]
+    if todo:
+        planner = build_planner(spec.name, spec.trajs, s.checkpoint, s.precision)
+
+        def record(seed: int, metrics: dict[str, float], env: Any) -> None:
+            times = env.unwrapped.swarm.metrics.compute_times
+            log.add(key, seed, {**metrics, "compute_times_ms": [1e3 * t for t in times]})
+            progress(f"{key} seed {seed}")
+
+        torch.set_num_threads(1)
+        fly(planner, env_kwargs, todo, on_episode=record)
+    return [{"seed": seed, **log.get(key, seed)} for seed in s.seeds]
+
+
+def _pct(episodes: list[dict], key: str) -> float:
+    return 100.0 * float(np.mean([e[key] for e in episodes]))
+
+
+def _compute_ms(episodes: list[dict]) -> float:
+    times = [t for e in episodes for t in e["compute_times_ms"]]
+    return float(np.median(times)) if times else 0.0
+
+
+def _flown(s: SuiteSettings, log: EpisodeLog, progress: Progress, cells: list[tuple[str, dict, PlannerSpec]]):
+    result: dict[str, list[dict]] = {}
+    for label, env_fields, spec in cells:
+        key = f"{label} | {spec.label} x{spec.trajs}"
+        result[key] = fly_cell(log, key, spec, s, env_kwargs(s.env, **env_fields), progress)
+    return result
+
+
+def _samples(episodes: dict[str, list[dict]]) -> dict[str, dict[str, list[float]]]:
+    return {
+        key: {
+            "compute_ms": [t for e in eps for t in e["compute_times_ms"]],
+            "travel_time": [e["travel_time"] for e in eps],
+            "acc_integral": [e["acc_integral"] for e in eps],
+            "jerk_integral": [e["jerk_integral"] for e in eps],
+        }
+        for key, eps in episodes.items()
+    }
+
+
+def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
+    """PRIMER vs PARM* on the single-trefoil scenario."""
+    cells = [("single trefoil", {}, spec) for spec in s.planners]
+    episodes = _flown(s, log, progress, cells)
+    rows = []
+    for (_, _, spec), eps in zip(cells, episodes.values(), strict=True):
+        rows.append({
+            "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
+            "cost": float(np.mean([e["cost"] for e in eps])),
+            "compute_ms": _compute_ms(eps),
+            "success": _pct(eps, "success"),
+            "obst_failure": 100.0 * float(np.mean([e["collisions_drone_obstacle"] > 0 for e in eps])),
+            "dyn_failure": 100.0 * float(np.mean(
+                [e["transl_violation_rate"] > 0 or e["yaw_violation_rate"] > 0 for e in eps]
+            )),
+            "travel_time": float(np.mean([e["travel_time"] for e in eps])),
+        })  # fmt: skip
+    columns = ["planner", "trajs", "runs", "cost", "compute_ms", "success", "obst_failure", "dyn_failure",
+               "travel_time"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes))
+
+
+def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
+    """The position exchange with every planner of the paper's table, in each environment."""
+    cells = [(c["label"], {k: v for k, v in c.items() if k != "label"}, spec)
+             for c in s.cells for spec in s.planners]  # fmt: skip
+    episodes = _flown(s, log, progress, cells)
+    rows = []
+    for (label, _, spec), eps in zip(cells, episodes.values(), strict=True):
+        rows.append({
+            "env": label, "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
+            "compute_ms": _compute_ms(eps),
+            "success": _pct(eps, "success"),
+            "travel_time": float(np.mean([e["travel_time"] for e in eps])),
+            "fov_rate": _pct(eps, "fov_rate"),
+            "max_cont_fov_frames": float(np.mean([e["max_cont_fov_frames"] for e in eps])),
+            "transl_viol": _pct(eps, "transl_violation_rate"),
+            "yaw_viol": _pct(eps, "yaw_violation_rate"),
+            "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
+            "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
+        })  # fmt: skip
+    columns = ["env", "planner", "trajs", "runs", "compute_ms", "success", "travel_time", "fov_rate",
+               "max_cont_fov_frames", "transl_viol", "yaw_viol", "collisions_dd",
+               "collisions_do"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes))
+
+
+def recorded_observations(s: SuiteSettings, count: int) -> list[dict]:
+    """``count`` decision states of PRIMER-flown single-trefoil episodes (seeds from ``s.seed``)."""
+    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    env = primer_env.parallel_env(**env_kwargs(s.env))
+    out: list[dict] = []
+    seed = s.seed
+    while len(out) < count:
+        obs, infos = env.reset(seed=seed)
+        while env.agents and len(out) < count:
+            out += [obs[a] for a in env.agents if infos[a]["decision_due"]]
+            obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
+        seed += 1
+    return out[:count]
+
+
+def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
+    """Expert and student compute on the same observations, then the student's full replanning
+    step (network share + selection + deconfliction check) per drone in swarms of growing size."""
+    from experts.expert import Expert
+
+    torch.set_num_threads(1)
+    observations = recorded_observations(s, s.observations)
+    student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
+    student_ms = []
+    for obs in observations:
+        t0 = time.perf_counter()
+        student.choose(obs, student.propose([obs])[0])
+        student_ms.append(1e3 * (time.perf_counter() - t0))
+    nan = float("nan")  # a column that does not apply to the row
+    rows = [{"what": f"PRIMER (K = 6, {s.precision}), network + selection", "drones": 1,
+             "median_ms": float(np.median(student_ms)), "ratio": 1.0,
+             "network_selection_ms": float(np.median(student_ms)), "check_ms": nan}]  # fmt: skip
+    samples = {"PRIMER": {"compute_ms": student_ms}}
+    for trajs in s.expert_trajs:
+        expert = build_planner("parm_star", trajs).expert
+        assert isinstance(expert, Expert)
+        expert.solve(observations[0])  # builds the NLPs (once per problem shape)
+        times = []
+        for i, obs in enumerate(observations):
+            times.append(1e3 * expert.solve(obs).solve_time)
+            progress(f"PARM* x{trajs} solve {i + 1}/{len(observations)}")
+        med = float(np.median(times))
+        rows.append({"what": f"PARM* ({trajs} trajectories)", "drones": 1, "median_ms": med,
+                     "ratio": med / rows[0]["median_ms"], "network_selection_ms": nan,
+                     "check_ms": nan})  # fmt: skip
+        samples[f"PARM* x{trajs}"] = {"compute_ms": times}
+    for n in s.batch_drones:
+        per_drone, check = _swarm_step_times(s, n)
+        rows.append({"what": "PRIMER full step per drone (batched network + selection + check)",
+                     "drones": n, "median_ms": per_drone + check, "ratio": nan,
+                     "network_selection_ms": per_drone, "check_ms": check})  # fmt: skip
+        progress(f"swarm of {n}")
+    columns = ["what", "drones", "median_ms", "ratio", "network_selection_ms", "check_ms"]
+    return SuiteResult(columns, rows, samples=samples)
+
+
+def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
+    """Median per-drone planner time and mean deconfliction-check time per plan, in ms."""
+    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    radius = max(s.env.get("radius", 3.0), s.radius_per_drone * n)
+    fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
+              "radius": radius, "max_time": s.swarm_time}  # fmt: skip
+    env = primer_env.parallel_env(**env_kwargs(fields))
+    obs, infos = env.reset(seed=s.seed)
+    planner.warm_up(obs)
+    times = []
+    while env.agents:
+        actions = planner.actions(env, obs, infos)
+        times += [planner.last_compute_time[a] for a in actions]
+        obs, _, _, _, infos = env.step(actions)
+    decon = env.unwrapped.swarm.decon
+    check = sum(d.check_seconds for d in decon) / max(1, sum(d.submitted for d in decon))
+    return 1e3 * float(np.median(times)), 1e3 * check
+
+
+def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
+    """PRIMER (and PARM* for small swarms) over a grid of swarm sizes and obstacle counts."""
+    rows, episodes = [], {}
+    specs = [PlannerSpec("primer", 6)] + ([PlannerSpec("parm_star", 1)] if s.expert_max_drones else [])
+    for n in s.drones:
+        for m in s.obstacles:
+            radius = max(s.env.get("radius", 3.0), s.radius_per_drone * n)
+            fields = env_kwargs(s.env, num_drones=n, num_obstacles=m, radius=radius)
+            for spec in specs:
+                if spec.name != "primer" and n > s.expert_max_drones:
+                    continue
+                key = f"{n} drones, {m} obstacles | {spec.label} x{spec.trajs}"
+                eps = fly_cell(log, key, spec, s, fields, progress)
+                episodes[key] = eps
+                rows.append({
+                    "planner": spec.label, "drones": n, "obstacles": m, "runs": len(eps),
+                    "compute_ms_per_drone": _compute_ms(eps),
+                    "success": _pct(eps, "success"),
+                    "travel_time": float(np.mean([e["travel_time"] for e in eps])),
+                    "cost": float(np.mean([e["cost"] for e in eps])),
+                    "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
+                    "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
+                })  # fmt: skip
+    columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "travel_time",
+               "cost", "collisions_dd", "collisions_do"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes))
+
+
+SUITES: dict[str, Callable[[SuiteSettings, EpisodeLog, Progress], SuiteResult]] = {
+    "paper_single": paper_single,
+    "paper_multi": paper_multi,
+    "speed": speed,
+    "scale": scale,
+}

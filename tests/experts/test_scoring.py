@@ -1,0 +1,93 @@
+"""The compiled scoring loop against a NumPy reference built from the environment's own functions.
+
+The reference samples each candidate with :class:`primer_env.core.trajectory.Trajectory`, the
+obstacles with :class:`primer_env.core.bspline.BSpline`, and takes the FOV term from
+``attitude_from_flat``, ``cos_off_axis`` and ``fov_rate``: none of it shares code with the kernel.
+"""
+
+import numpy as np
+import pytest
+
+import primer_env
+from experts.config import ExpertConfig
+from experts.scene import scene_from_observation
+from experts.selection import NUM_SAMPLES, PENALTY, evaluate
+from primer_env.core.bspline import BSpline
+from primer_env.core.camera import attitude_from_flat
+from primer_env.core.cost import cos_off_axis, fov_rate
+from primer_env.core.trajectory import POS_DEGREE, Trajectory
+from primer_env.observation import HORIZON
+
+CFG = ExpertConfig()
+
+
+def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np.ndarray]:
+    scene = scene_from_observation(obs)
+    weights = np.ones(NUM_SAMPLES)
+    weights[1:-1:2], weights[2:-1:2] = 4.0, 2.0
+    weights /= 3.0 * (NUM_SAMPLES - 1)
+    slots = [BSpline(c, POS_DEGREE, HORIZON) for c in (*scene.obstacle_ctrl, *scene.agent_ctrl)]
+    half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2 + cfg.drone_size / 2 + cfg.margin
+    lim, w = cfg.limits, cfg.weights
+    out = {key: [] for key in ("cost", "collision", "violation")}
+    for action in actions:
+        traj = Trajectory.from_action(action, scene.start, 0.0)
+        t = np.linspace(0.0, traj.duration, NUM_SAMPLES)
+        t[-1] *= 1.0 - 1e-13  # Trajectory.sample holds (zero derivatives) from t = T on
+        s = traj.sample(t)
+        cost = w.yaw * traj.duration * np.sum(weights * s.yaw_acc**2)
+        cost += w.final * np.sum((s.p[-1] - scene.goal) ** 2) + w.time * traj.duration
+        centres = np.stack([spline(np.minimum(t, HORIZON)) for spline in slots], axis=1) if slots else None
+        n_obs = len(scene.obstacle_ctrl)
+        if n_obs:
+            rot = attitude_from_flat(s.a, s.yaw)
+            rate = fov_rate(cos_off_axis(rot, s.p, centres[:, :n_obs]), cfg.fov_x_deg)
+            cost += w.fov * traj.duration * np.sum(weights * rate)
+        collision = 0.0
+        if slots:
+            depth = np.min(half[None] - np.abs(s.p[:, None] - centres), axis=-1)
+            collision = float(np.sum(np.maximum(depth, 0.0)))
+        excess = [np.abs(x) / limit - 1.0 for x, limit in
+                  ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j), (s.yaw_rate, lim.yaw_rate))]  # fmt: skip
+        out["cost"].append(cost)
+        out["collision"].append(collision)
+        out["violation"].append(sum(float(np.maximum(e, 0.0).sum()) for e in excess))
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.mark.parametrize(
+    ("scenario", "kwargs"),
+    [
+        ("single_trefoil", {}),
+        ("random", {"num_drones": 3, "num_obstacles": 3}),
+        ("position_exchange", {"num_drones": 3}),
+    ],
+)
+def test_the_kernel_matches_the_reference(scenario, kwargs):
+    env = primer_env.parallel_env(scenario=scenario, perception="oracle", **kwargs)
+    obs, _ = env.reset(seed=11)
+    rng = np.random.default_rng(5)
+    for agent_obs in obs.values():
+        actions = np.clip(rng.normal(0.0, 0.4, (8, 22)), -1.0, 1.0)
+        if agent_obs["obstacles_mask"][0]:  # one candidate through the nearest obstacle's centre
+            actions[0, :15] = np.tile(agent_obs["obstacles"][0, :3], 5)
+        got = evaluate(agent_obs, actions, CFG)
+        want = reference(agent_obs, actions, CFG)
+        for key in ("cost", "collision", "violation"):
+            np.testing.assert_allclose(getattr(got, key), want[key], rtol=1e-7, atol=1e-9, err_msg=key)
+        penalized = want["cost"] + PENALTY * (want["collision"] + want["violation"])
+        np.testing.assert_allclose(got.score, penalized, rtol=1e-7)
+
+
+def test_the_reference_is_not_trivially_satisfied():
+    """The scenes above exercise every term: FOV, collisions and limit excess all occur."""
+    env = primer_env.parallel_env(scenario="random", num_drones=3, num_obstacles=3, perception="oracle")
+    obs, _ = env.reset(seed=11)
+    agent_obs = obs["drone_0"]
+    rng = np.random.default_rng(5)
+    actions = np.clip(rng.normal(0.0, 0.4, (8, 22)), -1.0, 1.0)
+    actions[0, :15] = np.tile(agent_obs["obstacles"][0, :3], 5)
+    actions[1, 21] = -1.0  # the shortest time: over the limits
+    scores = evaluate(agent_obs, actions, CFG)
+    assert scores.collision[0] > 0 and scores.violation[1] > 0
+    assert len(scene_from_observation(agent_obs).obstacle_ctrl) > 0

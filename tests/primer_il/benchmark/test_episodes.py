@@ -1,0 +1,32 @@
+import json
+
+import pytest
+
+from primer_il.benchmark.episodes import EpisodeLog
+
+
+def test_episodes_survive_reopening(tmp_path):
+    log = EpisodeLog(tmp_path / "e.jsonl")
+    log.add("a", 1, {"x": 1.0})
+    log.add("a", 2, {"x": 2.0})
+    again = EpisodeLog(tmp_path / "e.jsonl")
+    assert len(again) == 2 and again.get("a", 2) == {"x": 2.0} and again.get("b", 1) is None
+
+
+def test_a_line_cut_by_a_kill_is_dropped_and_flown_again(tmp_path):
+    path = tmp_path / "e.jsonl"
+    log = EpisodeLog(path)
+    log.add("a", 1, {"x": 1.0})
+    with open(path, "a") as fh:
+        fh.write(json.dumps({"cell": "a", "seed": 2, "result": {"x": 2.0}})[:20])  # no newline
+    again = EpisodeLog(path)
+    assert len(again) == 1 and again.get("a", 2) is None
+    again.add("a", 2, {"x": 2.0})
+    assert [json.loads(line)["seed"] for line in path.read_text().splitlines()] == [1, 2]
+
+
+def test_an_episode_is_never_recorded_twice(tmp_path):
+    log = EpisodeLog(tmp_path / "e.jsonl")
+    log.add("a", 1, {"x": 1.0})
+    with pytest.raises(ValueError, match="already recorded"):
+        log.add("a", 1, {"x": 1.0})

@@ -1,0 +1,90 @@
+"""Quick runs of every suite through the real CLI, on tiny settings (the shipped policy flies)."""
+
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+# Columns and their valid ranges (None: no bound on that side).
+RANGES = {
+    "runs": (1, None), "cost": (0, None), "compute_ms": (0, None), "success": (0, 100),
+    "obst_failure": (0, 100), "dyn_failure": (0, 100), "travel_time": (0, None), "fov_rate": (0, 100),
+    "max_cont_fov_frames": (0, None), "transl_viol": (0, 100), "yaw_viol": (0, 100),
+    "collisions_dd": (0, None), "collisions_do": (0, None), "median_ms": (0, None),
+    "network_selection_ms": (0, None), "check_ms": (0, None), "compute_ms_per_drone": (0, None),
+    "drones": (1, None), "obstacles": (1, None), "trajs": (1, 6),
+}  # fmt: skip
+
+TINY = {
+    "paper_single": ["suite.env.max_time=4"],
+    "paper_multi": ["suite.env.max_time=3", "suite.video=false"],
+    "speed": ["suite.quick.observations=4", "suite.quick.batch_drones=[1,4]", "suite.quick.swarm_time=1.5"],
+    "scale": ["suite.env.max_time=3", "suite.quick.drones=[1,3]", "suite.quick.obstacles=[2]"],
+}
+
+
+def benchmark(tmp_path, suite, *extra):
+    out = tmp_path / suite
+    cmd = [sys.executable, "-m", "primer_il.benchmark", f"suite={suite}", "quick=true", "publish=false",
+           f"run_dir={out}", *TINY[suite], *extra]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out, proc
+
+
+@pytest.mark.parametrize("suite", list(TINY))
+def test_a_quick_run_writes_complete_results(tmp_path, suite):
+    out, _ = benchmark(tmp_path, suite)
+    for name in ("results.json", "results.csv", "results.md"):
+        assert (out / name).is_file(), name
+    data = json.loads((out / "results.json").read_text())
+    assert data["rows"], "no rows"
+    for row in data["rows"]:
+        assert set(data["columns"]) <= set(row), set(data["columns"]) - set(row)
+        for col in data["columns"]:
+            val = row[col]
+            if isinstance(val, str):
+                continue
+            if suite == "speed" and col in ("ratio", "network_selection_ms", "check_ms") and math.isnan(val):
+                continue  # a column that does not apply to that row (the table shows "-")
+            assert math.isfinite(val), (col, val)
+            lo, hi = RANGES.get(col, (None, None))
+            assert lo is None or val >= lo, (col, val)
+            assert hi is None or val <= hi, (col, val)
+    header = (out / "results.csv").read_text().splitlines()[0].split(",")
+    assert header == data["columns"]
+    assert list(out.glob("*.png")), "no figure"
+    if suite in ("paper_single", "paper_multi"):
+        assert "The paper's" in (out / "results.md").read_text()
+
+
+def test_a_rerun_in_the_same_directory_flies_nothing_again(tmp_path):
+    out, _ = benchmark(tmp_path, "paper_single")
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    _, proc = benchmark(tmp_path, "paper_single")
+    assert f"({len(lines)} episodes already done" in proc.stdout
+    assert (out / "episodes.jsonl").read_text().splitlines() == lines
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("suite=nope", "suite"),
+        ("seeds=0", "seeds"),
+        ("precision=fp16", "precision"),
+        ("suite.env.max_time=-1", "max_time"),
+        ("suite.planners=[{name: rrt, trajs: 1}]", "suite.planners"),
+        ("suite.quick.drones=[0]", "suite.drones"),
+    ],
+)
+def test_bad_settings_fail_with_one_line(tmp_path, override, named):
+    proc = subprocess.run(
+        [sys.executable, "-m", "primer_il.benchmark", "suite=scale", "quick=true", "publish=false",
+         f"run_dir={tmp_path}", override],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0], proc.stderr

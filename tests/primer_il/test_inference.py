@@ -1,0 +1,76 @@
+import numpy as np
+import pytest
+import torch
+
+from primer_env.observation import OWN_DIM, SLOT_DIM
+from primer_il.inference import InferencePolicy
+from primer_il.policy import StudentPolicy, batch_observations
+
+
+def observation(rng: np.random.Generator, obstacles: int, agents: int, slots: int = 4) -> dict:
+    def group(filled: int) -> tuple[np.ndarray, np.ndarray]:
+        arr = np.zeros((slots, SLOT_DIM), np.float32)
+        arr[:filled] = rng.uniform(-0.5, 0.5, (filled, SLOT_DIM))
+        return arr, (np.arange(slots) < filled).astype(np.float32)
+
+    obs_slots, obs_mask = group(obstacles)
+    agent_slots, agent_mask = group(agents)
+    return {
+        "own": rng.uniform(-0.5, 0.5, OWN_DIM).astype(np.float32),
+        "obstacles": obs_slots,
+        "obstacles_mask": obs_mask,
+        "agents": agent_slots,
+        "agents_mask": agent_mask,
+    }
+
+
+@pytest.fixture(scope="module")
+def policy() -> StudentPolicy:
+    torch.manual_seed(0)
+    policy = StudentPolicy()
+    # Non-trivial input statistics, so the copy must apply the standardization like the original.
+    policy.own_mean.uniform_(-0.1, 0.1)
+    policy.slot_std.uniform_(0.5, 2.0)
+    return policy.eval()
+
+
+def eager(policy: StudentPolicy, observations: list[dict]) -> np.ndarray:
+    with torch.inference_mode():
+        return policy(batch_observations(observations)).double().numpy()
+
+
+@pytest.mark.parametrize(("obstacles", "agents"), [(0, 0), (1, 0), (0, 3), (2, 4), (4, 4)])
+def test_fp32_single_observation_equals_the_policy(policy, obstacles, agents):
+    obs = observation(np.random.default_rng(obstacles * 10 + agents), obstacles, agents)
+    got = InferencePolicy(policy, "fp32")([obs])
+    np.testing.assert_allclose(got, eager(policy, [obs]), atol=2e-6)
+
+
+def test_fp32_batch_equals_the_policy_and_int8_stays_close(policy):
+    rng = np.random.default_rng(1)
+    batch = [observation(rng, int(rng.integers(0, 5)), int(rng.integers(0, 5))) for _ in range(16)]
+    want = eager(policy, batch)
+    np.testing.assert_allclose(InferencePolicy(policy, "fp32")(batch), want, atol=2e-6)
+    int8 = InferencePolicy(policy, "int8")
+    single = np.concatenate([int8([obs]) for obs in batch])
+    # The activations' int8 scale is set per forward, so the batch changes the result a little.
+    np.testing.assert_allclose(int8(batch), single, atol=0.01)
+    err = np.abs(single - want)
+    assert err.max() < 0.05 and err.max() > 0.0  # quantized: close, but not the same weights
+
+
+def test_the_copy_does_not_follow_later_training(policy):
+    obs = observation(np.random.default_rng(2), 2, 1)
+    frozen = InferencePolicy(policy, "fp32")
+    before = frozen([obs])
+    changed = StudentPolicy()
+    changed.load_state_dict(policy.state_dict())
+    with torch.no_grad():
+        changed.mlp[0].bias.add_(1.0)
+    np.testing.assert_array_equal(frozen([obs]), before)
+    assert not np.allclose(InferencePolicy(changed, "fp32")([obs]), before)
+
+
+def test_bad_precision_is_named(policy):
+    with pytest.raises(ValueError, match="precision must be one of"):
+        InferencePolicy(policy, "fp16")
