@@ -123,7 +123,8 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
     replaced = dict(suite.pop("quick", None) or {})
     if not isinstance(data["seeds"], int) or data["seeds"] < 1:
         raise ValueError(f"seeds must be an integer >= 1, got {data['seeds']!r}")
-    seeds = replaced.pop("seeds", 2) if quick else data["seeds"]
+    quick_seeds = replaced.pop("seeds", 2)
+    seeds = quick_seeds if quick else data["seeds"]
     unknown = set(replaced) - {f.name for f in dataclasses.fields(SuiteSchema)}
     if unknown:
         raise ValueError(f"suite.quick has unknown fields {sorted(unknown)}")

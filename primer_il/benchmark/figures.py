@@ -69,11 +69,13 @@ def scale_figures(result: SuiteResult, out: Path) -> list[str]:
             style = "-o" if planner == "PRIMER" else "--s"
             ax_t.plot(n, [r["compute_ms_per_drone"] for r in rows], style, label=f"{planner}, {m} obst.")
             ax_s.plot(n, [r["success"] for r in rows], style, label=f"{planner}, {m} obst.")
-    ax_t.set_xscale("log", base=2)
+    sizes = sorted({r["drones"] for r in result.rows})
+    for ax in (ax_t, ax_s):
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(sizes, [str(n) for n in sizes])
     ax_t.set_yscale("log")
     ax_t.set_xlabel("drones")
     ax_t.set_ylabel("compute per drone per replan [ms]")
-    ax_s.set_xscale("log", base=2)
     ax_s.set_xlabel("drones")
     ax_s.set_ylabel("success [%]")
     ax_t.legend(fontsize=6)

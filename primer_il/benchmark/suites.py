@@ -185,7 +185,8 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
             times.append(1e3 * expert.solve(obs).solve_time)
             progress(f"PARM* x{trajs} solve {i + 1}/{len(observations)}")
         med = float(np.median(times))
-        rows.append({"what": f"PARM* ({trajs} trajectories)", "drones": 1, "median_ms": med,
+        what = f"PARM* ({trajs} trajector{'y' if trajs == 1 else 'ies'})"
+        rows.append({"what": what, "drones": 1, "median_ms": med,
                      "ratio": med / rows[0]["median_ms"], "network_selection_ms": nan,
                      "check_ms": nan})  # fmt: skip
         samples[f"PARM* x{trajs}"] = {"compute_ms": times}

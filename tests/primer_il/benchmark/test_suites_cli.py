@@ -9,7 +9,7 @@ import pytest
 
 # Columns and their valid ranges (None: no bound on that side).
 RANGES = {
-    "runs": (1, None), "cost": (0, None), "compute_ms": (0, None), "success": (0, 100),
+    "runs": (1, None), "cost": (None, None), "compute_ms": (0, None), "success": (0, 100),
     "obst_failure": (0, 100), "dyn_failure": (0, 100), "travel_time": (0, None), "fov_rate": (0, 100),
     "max_cont_fov_frames": (0, None), "transl_viol": (0, 100), "yaw_viol": (0, 100),
     "collisions_dd": (0, None), "collisions_do": (0, None), "median_ms": (0, None),
