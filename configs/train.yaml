@@ -1,5 +1,6 @@
 # python -m primer_il.train [group=option ...] [key=value ...]
-# Groups: env/ (training episodes), expert/ (the labeling expert), policy/, dagger/, executor/.
+# Groups: env/ (training episodes), expert/ (the labeling expert), policy/, dagger/, executor/,
+# mix/ (variants of env flown side by side: none, paper).
 defaults:
   - train_schema
   - env: single_trefoil
@@ -7,6 +8,7 @@ defaults:
   - policy: primer
   - dagger: default
   - executor: process
+  - mix: none
   - _self_
 
 seed: 0

@@ -62,11 +62,17 @@ class _Buffer:
     def arrays(self) -> dict[str, np.ndarray]:
         if not self.rows:
             raise ValueError("the round collected no decision state")
-        return {key: np.stack(vals) for key, vals in self.rows.items()}
+        out = {}
+        for key, vals in self.rows.items():
+            if vals[0].ndim >= 1 and key in OBS_KEYS and key != "own":  # slot sets may differ in size
+                width = max(len(v) for v in vals)
+                vals = [np.pad(v, [(0, width - len(v))] + [(0, 0)] * (v.ndim - 1)) for v in vals]
+            out[key] = np.stack(vals)
+        return out
 
 
 def collect(
-    env_kwargs: dict,
+    env_kwargs: dict | Sequence[dict],
     seeds: Sequence[int],
     executor: Executor,
     student: StudentPlanner | None,
@@ -78,6 +84,9 @@ def collect(
 ) -> tuple[dict[str, np.ndarray], RoundStats]:
     """Fly one episode per seed with the mixture; returns the shard arrays and the stats.
 
+    ``env_kwargs`` is one environment's arguments, or a list of variants: parallel environment
+    ``i`` is built from variant ``i % len(variants)`` (slot sets are zero-padded to one width).
+
     ``on_step(n)`` is called after each step with the number of labels it made (progress bars).
     """
     if not 0.0 <= beta <= 1.0:
@@ -86,7 +95,11 @@ def collect(
         raise ValueError("a student is needed when beta < 1")
     buffer, stats = _Buffer(num_trajs), RoundStats()
     queue = list(seeds)
-    envs = [primer_env.parallel_env(**env_kwargs) for _ in range(min(parallel_envs, len(queue)))]
+    variants = [env_kwargs] if isinstance(env_kwargs, dict) else list(env_kwargs)
+    if not variants:
+        raise ValueError("env_kwargs must be a dict or a non-empty list of dicts")
+    count = min(parallel_envs, len(queue))
+    envs = [primer_env.parallel_env(**variants[i % len(variants)]) for i in range(count)]
     state: list[tuple[dict, dict] | None] = [None] * len(envs)
 
     def start(i: int) -> None:

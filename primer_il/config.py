@@ -11,9 +11,10 @@ the field, before anything runs.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from hydra.core.config_store import ConfigStore
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from experts.config import ExpertConfig
 from primer_env.config import EnvConfig
@@ -40,6 +41,14 @@ ExecutorSchema = mutable_schema(ExecutorConfig)
 
 
 @dataclass
+class MixSchema:
+    """Training-environment variants (``configs/mix/``): each a dict of env fields applied on
+    top of ``env``; the parallel environments of a round cycle through them. Empty: ``env`` only."""
+
+    variants: list[Any] = field(default_factory=list)
+
+
+@dataclass
 class TrainConfig:
     """Root of the training config; ``eval_env`` is the environment of the held-out evaluation."""
 
@@ -49,6 +58,7 @@ class TrainConfig:
     policy: PolicySchema = field(default_factory=PolicySchema)
     dagger: DaggerSchema = field(default_factory=DaggerSchema)
     executor: ExecutorSchema = field(default_factory=ExecutorSchema)
+    mix: MixSchema = field(default_factory=MixSchema)
     seed: int = 0
     torch_threads: int = 2
 
@@ -64,5 +74,10 @@ def settings_from(cfg: DictConfig) -> tuple[TrainSettings, ExecutorConfig, int]:
         raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
     parts = {name: build(cls, cfg[name], name) for name, cls in GROUPS.items()}
     executor = parts.pop("executor")
-    settings = TrainSettings(eval_env=build(EnvConfig, cfg.eval_env, "eval_env"), seed=cfg.seed, **parts)
+    base = OmegaConf.to_container(cfg.env)
+    variants = [dict(v) for v in OmegaConf.to_container(cfg.mix.variants)]
+    mix = tuple(build(EnvConfig, {**base, **v}, f"mix.variants[{i}]") for i, v in enumerate(variants))
+    settings = TrainSettings(
+        eval_env=build(EnvConfig, cfg.eval_env, "eval_env"), seed=cfg.seed, env_mix=mix, **parts
+    )
     return settings, executor, cfg.torch_threads

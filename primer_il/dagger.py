@@ -149,6 +149,7 @@ class TrainSettings:
     policy: PolicyConfig
     dagger: DaggerConfig
     seed: int = 0
+    env_mix: tuple[EnvConfig, ...] = ()  # training-env variants (empty: ``env`` only)
 
     def __post_init__(self) -> None:
         if not isinstance(self.seed, int) or self.seed < 0:
@@ -253,8 +254,9 @@ class DaggerRun:
             student = StudentPlanner(self.policy, self.s.expert) if beta < 1.0 else None
             seeds = d.training_seeds(self.s.seed, r)
             bar = progress(total=None, desc=f"round {r} labels", leave=False) if progress else None
+            variants = [dataclasses.asdict(e) for e in self.s.env_mix or (self.s.env,)]
             arrays, stats = collect(
-                dataclasses.asdict(self.s.env), seeds, self.executor, student, beta, rng,
+                variants, seeds, self.executor, student, beta, rng,
                 self.s.expert.num_trajs, d.parallel_envs, on_step=None if bar is None else bar.update,
             )  # fmt: skip
             if bar is not None:

@@ -91,7 +91,7 @@ def main(argv: list[str] | None = None) -> None:
     register()
     args = sys.argv[1:] if argv is None else argv
     try:
-        args = preflight(args, CONFIG_DIR, TrainConfig, GROUPS, resumable=True)
+        args = preflight(args, CONFIG_DIR, TrainConfig, (*GROUPS, "mix"), resumable=True)
     except ConfigError as exc:
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -49,7 +49,7 @@ def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
 
 
 def fly_cell(
-    log: EpisodeLog, key: str, spec: PlannerSpec, s: SuiteSettings, env_kwargs: dict, progress: Progress
+    log: EpisodeLog, key: str, spec: PlannerSpec, s: SuiteSettings, env_fields: dict, progress: Progress
 ) -> list[dict[str, Any]]:
     """The episodes of one (environment, planner) cell, flying only those not in ``log``."""
     todo = [seed for seed in s.seeds if log.get(key, seed) is None]
@@ -62,7 +62,7 @@ def fly_cell(
             progress(f"{key} seed {seed}")
 
         torch.set_num_threads(1)
-        fly(planner, env_kwargs, todo, on_episode=record)
+        fly(planner, env_fields, todo, on_episode=record)
     return [{"seed": seed, **log.get(key, seed)} for seed in s.seeds]
 
 
@@ -75,7 +75,10 @@ def _compute_ms(episodes: list[dict]) -> float:
     return float(np.median(times)) if times else 0.0
 
 
-def _flown(s: SuiteSettings, log: EpisodeLog, progress: Progress, cells: list[tuple[str, dict, PlannerSpec]]):
+def _flown(
+    s: SuiteSettings, log: EpisodeLog, progress: Progress, cells: list[tuple[str, dict, PlannerSpec]]
+) -> dict[str, list[dict]]:
+    """The episodes of every ``(label, env fields, planner)`` cell, keyed ``"label | planner xK"``."""
     result: dict[str, list[dict]] = {}
     for label, env_fields, spec in cells:
         key = f"{label} | {spec.label} x{spec.trajs}"
@@ -160,8 +163,6 @@ def recorded_observations(s: SuiteSettings, count: int) -> list[dict]:
 def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     """Expert and student compute on the same observations, then the student's full replanning
     step (network share + selection + deconfliction check) per drone in swarms of growing size."""
-    from experts.expert import Expert
-
     torch.set_num_threads(1)
     observations = recorded_observations(s, s.observations)
     student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
@@ -175,10 +176,8 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     rows = [{"what": f"PRIMER (K = 6, {s.precision}), network + selection", "drones": 1,
              "median_ms": float(np.median(student_ms)), "ratio": 1.0,
              "network_selection_ms": float(np.median(student_ms)), "check_ms": nan}]  # fmt: skip
-    samples = {"PRIMER": {"compute_ms": student_ms}}
     for trajs in s.expert_trajs:
-        expert = build_planner("parm_star", trajs).expert
-        assert isinstance(expert, Expert)
+        expert = build_planner("parm_star", trajs).expert  # an ExpertPlanner's Expert
         expert.solve(observations[0])  # builds the NLPs (once per problem shape)
         times = []
         for i, obs in enumerate(observations):
@@ -189,7 +188,6 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
         rows.append({"what": what, "drones": 1, "median_ms": med,
                      "ratio": med / rows[0]["median_ms"], "network_selection_ms": nan,
                      "check_ms": nan})  # fmt: skip
-        samples[f"PARM* x{trajs}"] = {"compute_ms": times}
     for n in s.batch_drones:
         per_drone, check = _swarm_step_times(s, n)
         rows.append({"what": "PRIMER full step per drone (batched network + selection + check)",
@@ -197,7 +195,7 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                      "network_selection_ms": per_drone, "check_ms": check})  # fmt: skip
         progress(f"swarm of {n}")
     columns = ["what", "drones", "median_ms", "ratio", "network_selection_ms", "check_ms"]
-    return SuiteResult(columns, rows, samples=samples)
+    return SuiteResult(columns, rows)
 
 
 def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:

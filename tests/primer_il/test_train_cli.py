@@ -109,6 +109,8 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("expert.num_trajs=7", "num_trajs"),
         ("dagger.lr_schedule=step", "dagger.lr_schedule"),
         ("dagger.lr_min=0.1", "dagger.lr_min"),
+        ("mix=nope", "mix"),
+        ("mix.variants=[{scenario: nope}]", "mix.variants[0]"),
     ],
 )
 def test_bad_config_fails_at_start_with_one_line(override, named, tmp_path):

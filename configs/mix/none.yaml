@@ -1,0 +1,2 @@
+# Training episodes come from the env group alone.
+variants: []
