@@ -115,6 +115,7 @@ def score_candidates(
             worst = max(worst, r)
             yaw_cost += quad[i] * psi_acc * psi_acc
             px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]
+            ex = ey = ez = 0.0
             if num_obstacles > 0:
                 # Camera (body x) axis: the minimal rotation e_z -> thrust axis, then the yaw.
                 xi0, xi1, xi2 = deriv[2, 0], deriv[2, 1], deriv[2, 2] + gravity
@@ -130,16 +131,15 @@ def score_candidates(
                     inv = 1.0 / max(1.0 + zc, 1e-9)
                     lam = za * cy + zb * sy
                     ex, ey, ez = cy - lam * za * inv, sy - lam * zb * inv, -lam
-                rate = 0.0
-                for o in range(num_obstacles):
-                    _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+            # One pass over the slots: each centre feeds the FOV term (obstacles) and the collision.
+            rate = 0.0
+            for o in range(n):
+                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+                if o < num_obstacles:
                     rx, ry, rz = centre[0] - px, centre[1] - py, centre[2] - pz
                     dist = max(np.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
                     f = cos_half_fov - (rx * ex + ry * ey + rz * ez) / dist
                     rate += f * f * f
-                fov_cost += quad[i] * rate
-            for o in range(n):
-                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
                 depth = min(
                     slot_half[o, 0] - abs(px - centre[0]),
                     slot_half[o, 1] - abs(py - centre[1]),
@@ -147,6 +147,7 @@ def score_candidates(
                 )
                 if depth > 0.0:
                     collision[c] += depth
+            fov_cost += quad[i] * rate
         final = 0.0
         for ax in range(3):
             final += (deriv[0, ax] - goal[ax]) ** 2  # deriv holds the last sample now

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -111,42 +112,53 @@ def evaluate(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) 
     """Score ``actions`` ``(k, 22)`` proposed for observation ``obs``; see the module docstring."""
     cfg = config or _default_config()
     actions = _checked(actions)
-    return _ranked(*_measure(scene_from_observation(obs), actions, cfg))
+    return _ranked(_measure(scene_from_observation(obs), actions, cfg))
 
 
-def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> tuple[FloatArray, ...]:
+class _Measured(NamedTuple):
+    """Per-candidate arrays ``(k,)`` from the compiled loop (see :class:`Scores`)."""
+
+    cost: FloatArray
+    collision: FloatArray
+    violation: FloatArray
+    peak_ratio: FloatArray
+
+
+def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
     """``cost, collision, violation, peak_ratio`` of each action (the compiled loop does the work)."""
     bp, by = _basis_tables()
     lim, w = cfg.limits, cfg.weights
     inflation = cfg.drone_size / 2.0 + cfg.margin
     st = scene.start
-    return score_candidates(
-        actions,
-        np.concatenate([st.v, st.a, [st.yaw_rate]]),
-        scene.goal,
-        np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]),
-        np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + inflation,
-        len(scene.obstacle_ctrl),
-        bp,
-        by,
-        _simpson_weights(),
-        segment_matrices(POS_DEGREE, NUM_SEG),
-        HORIZON,
-        start_inverse(POS_DEGREE, 2),
-        start_inverse(YAW_DEGREE, 1),
-        _LAYOUT,
-        np.array([lim.v, lim.a, lim.j, lim.yaw_rate], dtype=float),
-        np.array([w.yaw, w.final, w.time, w.fov], dtype=float),
-        float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
-        GRAVITY,
+    return _Measured(
+        *score_candidates(
+            actions,
+            np.concatenate([st.v, st.a, [st.yaw_rate]]),
+            scene.goal,
+            np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]),
+            np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + inflation,
+            len(scene.obstacle_ctrl),
+            bp,
+            by,
+            _simpson_weights(),
+            segment_matrices(POS_DEGREE, NUM_SEG),
+            HORIZON,
+            start_inverse(POS_DEGREE, 2),
+            start_inverse(YAW_DEGREE, 1),
+            _LAYOUT,
+            np.array([lim.v, lim.a, lim.j, lim.yaw_rate], dtype=float),
+            np.array([w.yaw, w.final, w.time, w.fov], dtype=float),
+            float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
+            GRAVITY,
+        )
     )
 
 
-def _ranked(cost: FloatArray, collision: FloatArray, violation: FloatArray, peak_ratio: FloatArray) -> Scores:
-    score = cost + PENALTY * (collision + violation)
-    free_of_collision = collision <= 0.0
+def _ranked(m: _Measured) -> Scores:
+    score = m.cost + PENALTY * (m.collision + m.violation)
+    free_of_collision = m.collision <= 0.0
     pool = np.where(free_of_collision, score, np.inf) if free_of_collision.any() else score
-    return Scores(cost, collision, violation, score, int(np.argmin(pool)), peak_ratio)
+    return Scores(m.cost, m.collision, m.violation, score, int(np.argmin(pool)), m.peak_ratio)
 
 
 _LAYOUT = np.array([T_MIN, T_MAX, POS_SCALE, YAW_SCALE])
@@ -177,10 +189,11 @@ def select(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) ->
     actions = _checked(actions)
     scene = scene_from_observation(obs)
     measured = _measure(scene, actions, cfg)
-    slow = measured[2] > 0.0
+    slow = measured.violation > 0.0
     if slow.any():  # score the repaired versions too, then rank all together
-        repaired = stretched(actions[slow], np.maximum(measured[3][slow] * STRETCH_MARGIN, 1.0))
+        factor = np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0)
+        repaired = stretched(actions[slow], factor)
         actions = np.concatenate([actions, repaired])
         extra = _measure(scene, repaired, cfg)
-        measured = tuple(np.concatenate(pair) for pair in zip(measured, extra, strict=True))
-    return actions[_ranked(*measured).best]
+        measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
+    return actions[_ranked(measured).best]

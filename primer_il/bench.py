@@ -20,10 +20,9 @@ import time
 import numpy as np
 import torch
 
-import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from primer_env.baseline import straight_to_goal
+from primer_il.evaluation import decision_states
 from primer_il.executors import ProcessExecutor, SerialExecutor
 from primer_il.inference import PRECISIONS, Precision
 from primer_il.planner import StudentPlanner
@@ -32,17 +31,7 @@ from primer_il.policy import StudentPolicy
 
 def recorded_observations(n: int, scenario: str = "position_exchange", seed: int = 0) -> list[dict]:
     """``n`` decision-due observations from baseline-flown episodes of ``scenario``."""
-    env = primer_env.parallel_env(scenario=scenario, max_time=10.0)
-    out: list[dict] = []
-    episode = 0
-    while len(out) < n:
-        obs, infos = env.reset(seed=seed + episode)
-        while env.agents and len(out) < n:
-            due = [a for a in env.agents if infos[a]["decision_due"]]
-            out += [obs[a] for a in due]
-            obs, _, _, _, infos = env.step({a: straight_to_goal(obs[a]) for a in due})
-        episode += 1
-    return out[:n]
+    return decision_states({"scenario": scenario, "max_time": 10.0}, n, seed)
 
 
 def _median_ms(samples: list[float]) -> float:

@@ -20,6 +20,7 @@ from experts.expert import STATUSES, Label
 from primer_env.observation import OBS_KEYS
 from primer_il.executors import Executor
 from primer_il.planner import StudentPlanner
+from primer_il.policy import stack_slots
 
 
 @dataclass
@@ -62,13 +63,9 @@ class _Buffer:
     def arrays(self) -> dict[str, np.ndarray]:
         if not self.rows:
             raise ValueError("the round collected no decision state")
-        out = {}
-        for key, vals in self.rows.items():
-            if vals[0].ndim >= 1 and key in OBS_KEYS and key != "own":  # slot sets may differ in size
-                width = max(len(v) for v in vals)
-                vals = [np.pad(v, [(0, width - len(v))] + [(0, 0)] * (v.ndim - 1)) for v in vals]
-            out[key] = np.stack(vals)
-        return out
+        # Slot sets may differ in size between environment variants.
+        slots = set(OBS_KEYS) - {"own"}
+        return {key: stack_slots(vals) if key in slots else np.stack(vals) for key, vals in self.rows.items()}
 
 
 def collect(

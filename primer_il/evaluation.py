@@ -56,6 +56,32 @@ def fly(
     return results
 
 
+def decision_states(
+    env_kwargs: dict, count: int, seed: int = 0, planner: Planner | None = None
+) -> list[dict]:
+    """``count`` decision-due observations from episodes on seeds ``seed, seed + 1, ...``, flown
+    by ``planner`` (default: every due drone straight to its goal)."""
+    from primer_env.baseline import straight_to_goal
+
+    env = primer_env.parallel_env(**env_kwargs)
+    out: list[dict] = []
+    try:
+        while len(out) < count:
+            obs, infos = env.reset(seed=seed)
+            while env.agents and len(out) < count:
+                due = [a for a in env.agents if infos[a]["decision_due"]]
+                out += [obs[a] for a in due]
+                if planner is None:
+                    actions = {a: straight_to_goal(obs[a]) for a in due}
+                else:
+                    actions = planner.actions(env, obs, infos)
+                obs, _, _, _, infos = env.step(actions)
+            seed += 1
+    finally:
+        env.close()
+    return out[:count]
+
+
 def summarize(results: list[dict[str, float]]) -> dict[str, float]:
     """Means over episodes of :data:`SUMMARY_KEYS` (compute time: the median over episodes)."""
     if not results:

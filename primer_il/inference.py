@@ -33,12 +33,12 @@ PRECISIONS: tuple[str, ...] = ("fp32", "int8")
 
 
 def quantized(mlp: nn.Module) -> nn.Module:
-    """A copy of ``mlp`` with every ``nn.Linear`` dynamically quantized to int8 weights."""
+    """A copy of ``mlp`` (left unchanged) with every ``nn.Linear`` dynamically quantized to int8."""
     with warnings.catch_warnings():  # the eager API is marked deprecated but is what runs on CPU
         warnings.simplefilter("ignore")
         from torch.ao.quantization import quantize_dynamic
 
-        return quantize_dynamic(copy.deepcopy(mlp).eval(), {nn.Linear}, dtype=torch.qint8)
+        return quantize_dynamic(mlp, {nn.Linear}, dtype=torch.qint8, inplace=False).eval()
 
 
 class _SlotLSTM:

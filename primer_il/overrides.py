@@ -9,7 +9,6 @@ from __future__ import annotations
 
 from collections.abc import Collection
 from pathlib import Path
-from typing import Any
 
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
@@ -84,4 +83,4 @@ def _check_key(schema: DictConfig, key: str) -> None:
 
 def _free_form(node: DictConfig) -> bool:
     """Whether ``node`` is an untyped mapping (``dict[str, Any]`` in the schema)."""
-    return node._metadata.object_type in (None, dict) and node._metadata.element_type is Any
+    return OmegaConf.get_type(node) is dict

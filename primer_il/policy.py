@@ -122,8 +122,16 @@ def batch_observations(observations: list[dict[str, np.ndarray]]) -> dict[str, t
     out = {}
     for key in OBS_KEYS:
         arrays = [np.asarray(o[key], dtype=np.float32) for o in observations]
-        if key != "own" and len({len(a) for a in arrays}) > 1:
-            width = max(len(a) for a in arrays)
-            arrays = [np.pad(a, [(0, width - len(a))] + [(0, 0)] * (a.ndim - 1)) for a in arrays]
-        out[key] = torch.from_numpy(arrays[0][None] if len(arrays) == 1 else np.stack(arrays))
+        if len(arrays) == 1:
+            out[key] = torch.from_numpy(arrays[0][None])
+        else:
+            out[key] = torch.from_numpy(np.stack(arrays) if key == "own" else stack_slots(arrays))
     return out
+
+
+def stack_slots(arrays: list[np.ndarray]) -> np.ndarray:
+    """Stack slot sets (or their masks) of different lengths, zero-padded to the longest."""
+    width = max(len(a) for a in arrays)
+    if all(len(a) == width for a in arrays):
+        return np.stack(arrays)
+    return np.stack([np.pad(a, [(0, width - len(a))] + [(0, 0)] * (a.ndim - 1)) for a in arrays])

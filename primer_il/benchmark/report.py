@@ -113,5 +113,5 @@ def publish(out: Path, docs: Path) -> None:
         shutil.rmtree(docs)
     docs.mkdir(parents=True)
     for path in out.iterdir():
-        if path.suffix in {".json", ".csv", ".md", ".png", ".gif"} and path.name != "episodes.jsonl":
+        if path.suffix in {".json", ".csv", ".md", ".png", ".gif"}:
             shutil.copy2(path, docs / path.name)

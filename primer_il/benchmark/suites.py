@@ -27,7 +27,7 @@ from primer_env.config import EnvConfig
 from primer_il.benchmark.config import PlannerSpec, SuiteSettings
 from primer_il.benchmark.episodes import EpisodeLog
 from primer_il.evaluate import build_planner
-from primer_il.evaluation import fly
+from primer_il.evaluation import decision_states, fly
 
 Progress = Callable[[str], None]
 
@@ -145,27 +145,13 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
     return SuiteResult(columns, rows, episodes, _samples(episodes))
 
 
-def recorded_observations(s: SuiteSettings, count: int) -> list[dict]:
-    """``count`` decision states of PRIMER-flown single-trefoil episodes (seeds from ``s.seed``)."""
-    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
-    env = primer_env.parallel_env(**env_kwargs(s.env))
-    out: list[dict] = []
-    seed = s.seed
-    while len(out) < count:
-        obs, infos = env.reset(seed=seed)
-        while env.agents and len(out) < count:
-            out += [obs[a] for a in env.agents if infos[a]["decision_due"]]
-            obs, _, _, _, infos = env.step(planner.actions(env, obs, infos))
-        seed += 1
-    return out[:count]
-
-
 def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     """Expert and student compute on the same observations, then the student's full replanning
     step (network share + selection + deconfliction check) per drone in swarms of growing size."""
     torch.set_num_threads(1)
-    observations = recorded_observations(s, s.observations)
     student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    # Decision states of PRIMER-flown episodes of the suite's scenario.
+    observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student)
     student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
     student_ms = []
     for obs in observations:
@@ -198,12 +184,16 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     return SuiteResult(columns, rows)
 
 
+def _radius(s: SuiteSettings, n: int) -> float:
+    """The exchange circle for ``n`` drones: the suite's radius, grown so the starts stay apart."""
+    return max(s.env.get("radius", 3.0), s.radius_per_drone * n)
+
+
 def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
     """Median per-drone planner time and mean deconfliction-check time per plan, in ms."""
     planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
-    radius = max(s.env.get("radius", 3.0), s.radius_per_drone * n)
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
-              "radius": radius, "max_time": s.swarm_time}  # fmt: skip
+              "radius": _radius(s, n), "max_time": s.swarm_time}  # fmt: skip
     env = primer_env.parallel_env(**env_kwargs(fields))
     obs, infos = env.reset(seed=s.seed)
     planner.warm_up(obs)
@@ -223,8 +213,7 @@ def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     specs = [PlannerSpec("primer", 6)] + ([PlannerSpec("parm_star", 1)] if s.expert_max_drones else [])
     for n in s.drones:
         for m in s.obstacles:
-            radius = max(s.env.get("radius", 3.0), s.radius_per_drone * n)
-            fields = env_kwargs(s.env, num_drones=n, num_obstacles=m, radius=radius)
+            fields = env_kwargs(s.env, num_drones=n, num_obstacles=m, radius=_radius(s, n))
             for spec in specs:
                 if spec.name != "primer" and n > s.expert_max_drones:
                     continue
