@@ -92,7 +92,9 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
     :class:`~primer_env.config.EnvConfig` as a keyword argument (scenario, counts, timing,
     latency mode, deconfliction, perception, localization error, camera, limits, rewards).
     In ``latency_mode="measured"`` the caller reports each plan's wall-clock compute time with
-    :meth:`set_compute_time` before ``step``.
+    :meth:`set_compute_time` before ``step``; a time reported for a due drone that then gets no
+    action is a failed attempt: the drone keeps its plan and is not due again before that time
+    has passed (``plan_status`` = ``FAILED``), and the time counts in the compute-time metric.
 
     ## Version History
 
@@ -153,7 +155,11 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         return self._observations(), self._infos(None)
 
     def set_compute_time(self, agent: str, seconds: float) -> None:
-        """Report the wall-clock compute time of ``agent``'s next action (latency_mode="measured")."""
+        """Report the wall-clock compute time of ``agent``'s next action (latency_mode="measured").
+
+        Without an action for ``agent`` in the next ``step``, the time is that of a failed attempt
+        (see the class docstring).
+        """
         self._check_agent(agent, "agent")
         if not (np.isfinite(seconds) and seconds >= 0):
             raise ValueError(f"compute time must be a finite number >= 0 s, got {seconds}")
@@ -182,6 +188,10 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
             else:
                 latency = cfg.compute_latency
             swarm.submit(i, action, latency, reported)
+        if cfg.latency_mode == "measured":
+            for agent, seconds in self._pending_times.items():
+                if agent not in checked:  # a reported attempt without a trajectory: a failed plan
+                    swarm.fail(self._index[agent], seconds)
         self._pending_times = {}
         result = swarm.advance()
         self._last = result

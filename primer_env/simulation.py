@@ -13,6 +13,7 @@ computed for all substeps at once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,6 +198,22 @@ class Swarm:
         if compute_time is not None:
             self.last_compute_time[i] = compute_time
             self.metrics.record_compute_time(compute_time)
+        return True
+
+    def fail(self, i: int, compute_time: float) -> bool:
+        """Drone ``i``'s planner worked ``compute_time`` s and found no trajectory.
+
+        The drone keeps its committed plan and is not due again before that time has passed (in
+        whole steps, at least one): a planner that fails after 1 s of solving cannot have retried
+        at every step meanwhile. ``False`` if the drone was not due.
+        """
+        if not self.due[i]:
+            return False
+        steps = max(1, math.ceil(compute_time / self.cfg.decision_dt - 1e-9))
+        self.wait_until[i] = max(int(self.wait_until[i]), self.steps + steps)
+        self.last_status[i] = int(PlanStatus.FAILED)
+        self.last_compute_time[i] = compute_time
+        self.metrics.record_compute_time(compute_time)
         return True
 
     # -- simulation --------------------------------------------------------------------------

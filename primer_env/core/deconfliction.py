@@ -55,6 +55,7 @@ class PlanStatus(IntEnum):
     COMMITTED = 3
     CONFLICT = 4  #: reverted: conflicts with another drone's trajectory
     LATE = 5  #: discarded: not committed before the drone passed A
+    FAILED = 6  #: the planner spent its compute time and returned no trajectory (measured latency)
 
 
 @dataclass(frozen=True)

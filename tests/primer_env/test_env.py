@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import pickle
 import warnings
 
@@ -128,6 +129,30 @@ def test_late_plan_is_discarded() -> None:
         statuses.append(infos["drone_0"]["plan_status"])
     assert PlanStatus.LATE in statuses
     assert env.metrics()["plans_late"] >= 1
+
+
+@pytest.mark.parametrize("seconds", [0.05, 0.35, 1.0])
+def test_a_failed_attempt_occupies_the_planner_for_its_compute_time(seconds: float) -> None:
+    env = primer_env.parallel_env(num_drones=1, num_obstacles=0, latency_mode="measured", backoff_steps=0)
+    _, infos = env.reset(seed=0)
+    assert infos["drone_0"]["decision_due"]
+    env.set_compute_time("drone_0", seconds)  # ... and then no action: the planner failed
+    _, _, _, _, infos = env.step({})
+    assert infos["drone_0"]["plan_status"] == PlanStatus.FAILED
+    steps = 1
+    while not infos["drone_0"]["decision_due"]:
+        _, _, _, _, infos = env.step({})
+        steps += 1
+    assert steps == max(1, math.ceil(seconds / 0.1 - 1e-9)), steps  # due once the time has passed
+    assert env.metrics()["compute_time_median_ms"] == pytest.approx(1e3 * seconds)
+
+
+def test_fixed_latency_ignores_reported_times_without_an_action() -> None:
+    env = primer_env.parallel_env(num_drones=1, num_obstacles=0, backoff_steps=0)
+    env.reset(seed=0)
+    env.set_compute_time("drone_0", 1.0)
+    _, _, _, _, infos = env.step({})
+    assert infos["drone_0"]["decision_due"] and infos["drone_0"]["plan_status"] == PlanStatus.NONE
 
 
 def test_measured_latency_requires_reported_time() -> None:
