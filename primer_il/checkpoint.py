@@ -1,4 +1,4 @@
-"""Checkpoints (policy, optimizer, progress) written atomically, and policy loading."""
+"""Checkpoints (policy, optimizer, progress) written atomically and checksummed, and policy loading."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 
 import torch
 
-from primer_il.dataset import atomic_write_bytes
+from primer_il.dataset import atomic_write_bytes, sha256
 from primer_il.policy import PolicyConfig, StudentPolicy
 
 #: The policy shipped with the package (the default training run's ``policy.pt`` in half
@@ -19,8 +19,15 @@ from primer_il.policy import PolicyConfig, StudentPolicy
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "primer.pt"
 
 
-def save(path: str | os.PathLike, policy: StudentPolicy, **extra: Any) -> None:
-    """Write the policy (its config and weights) and ``extra`` entries to ``path`` atomically."""
+class CorruptCheckpointError(RuntimeError):
+    """A checkpoint does not match the checksum recorded when it was written."""
+
+
+def save(path: str | os.PathLike, policy: StudentPolicy, **extra: Any) -> str:
+    """Write the policy (its config and weights) and ``extra`` entries to ``path`` atomically.
+
+    Returns the file's SHA-256, for the run's records (:func:`verify`).
+    """
     buf = io.BytesIO()
     payload = {
         "policy_config": dataclasses.asdict(policy.config),
@@ -30,7 +37,22 @@ def save(path: str | os.PathLike, policy: StudentPolicy, **extra: Any) -> None:
     torch.save(payload, buf)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, buf.getvalue())
+    data = buf.getvalue()
+    atomic_write_bytes(path, data, point="checkpoint_write")
+    return sha256(data)
+
+
+def verify(path: str | os.PathLike, expected: str) -> None:
+    """Raise :class:`CorruptCheckpointError` unless ``path`` exists and has the SHA-256 ``expected``."""
+    path = Path(path)
+    try:
+        actual = sha256(path.read_bytes())
+    except OSError as exc:
+        raise CorruptCheckpointError(f"checkpoint {str(path)!r} cannot be read: {exc}") from None
+    if actual != expected:
+        raise CorruptCheckpointError(
+            f"checkpoint {str(path)!r} does not match the checksum recorded when it was written (corrupted)"
+        )
 
 
 def load(path: str | os.PathLike) -> dict[str, Any]:
@@ -71,7 +93,6 @@ def load_policy(path: str | os.PathLike | None = None) -> StudentPolicy:
 
 def ship(policy_path: str | os.PathLike, note: str = "") -> Path:
     """Replace the shipped policy with ``policy_path`` (half precision) and record its origin."""
-    import hashlib
     import json
     import time
 
@@ -80,7 +101,7 @@ def ship(policy_path: str | os.PathLike, note: str = "") -> Path:
     info = {
         "source": str(policy_path),
         "shipped": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "sha256": hashlib.sha256(PRETRAINED.read_bytes()).hexdigest(),
+        "sha256": sha256(PRETRAINED.read_bytes()),
         "policy_config": dataclasses.asdict(policy.config),
         "note": note,
     }

@@ -19,6 +19,7 @@ import primer_env
 from experts.expert import STATUSES, Label
 from primer_env.observation import OBS_KEYS
 from primer_il.executors import Executor
+from primer_il.faults import kill_point
 from primer_il.planner import StudentPlanner
 from primer_il.policy import stack_slots
 
@@ -114,6 +115,7 @@ def collect(
         ]
         observations = [state[i][0][agent] for i, agent in due]  # type: ignore[index]
         labels = executor.map(observations) if observations else []
+        kill_point("labeling")
         candidates = student.propose(observations) if student is not None and observations else None
         actions: list[dict[str, np.ndarray]] = [{} for _ in envs]
         for n, ((i, agent), obs, label) in enumerate(zip(due, observations, labels, strict=True)):
@@ -138,6 +140,7 @@ def collect(
                 start(i)
         if on_step is not None:
             on_step(len(due))
+        kill_point("rollout")
     for env in envs:
         env.close()
     return buffer.arrays(), stats

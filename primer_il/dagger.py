@@ -12,10 +12,13 @@ Round ``r`` (DESIGN section 7):
 After the last round, ``policy.pt`` is the round that did best on the held-out evaluation
 (:meth:`DaggerRun.finish`).
 
-A killed run restarted on the same directory resumes after its last complete round: it reloads
-that checkpoint, keeps every shard in the manifest (a round whose shard was written but whose
-training was cut short is retrained, not re-collected) and continues. Every round draws its
-randomness from ``(seed, round)``, so a resumed run makes the same data as an uninterrupted one.
+A killed run restarted on the same directory resumes after its last complete round: it checks
+that round's checkpoint against the SHA-256 recorded in ``state.json``, reloads it, keeps every
+shard in the manifest (a round whose shard was written but whose training was cut short is
+retrained, not re-collected) and continues. Every round draws its randomness from
+``(seed, round)``, one stream for the rollouts and one for training, so a resumed run makes the
+same data and the same policy as an uninterrupted one wherever it was killed
+(``tests/primer_il/test_faults.py`` kills it at each point of :data:`primer_il.faults.POINTS`).
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from primer_il.collect import collect
 from primer_il.dataset import ShardStore, atomic_write_bytes
 from primer_il.evaluation import fly, summarize
 from primer_il.executors import Executor
+from primer_il.faults import kill_point
 from primer_il.planner import StudentPlanner
 from primer_il.policy import PolicyConfig, StudentPolicy
 from primer_il.trainer import fit, labeled_tensors
@@ -195,7 +199,7 @@ class DaggerRun:
         self.state = json.loads(self.state_path.read_text())
         done = self.completed_rounds
         if done:
-            data = checkpoint.load(self.out / "checkpoints" / f"round_{done - 1:03d}.pt")
+            data = checkpoint.load(self._verified_checkpoint(done - 1))
             self.policy.load_state_dict(data["state_dict"])
             self.optimizer.load_state_dict(data["optimizer"])
         # Shards beyond the last complete round are kept (their round is retrained, not re-flown);
@@ -205,6 +209,14 @@ class DaggerRun:
             raise RuntimeError(
                 f"shards for rounds {extra} exist beyond the next round {done}: not this run's data"
             )
+
+    def _verified_checkpoint(self, round_index: int) -> Path:
+        """Round ``round_index``'s checkpoint path, after checking it against its recorded checksum."""
+        path = self.out / "checkpoints" / f"round_{round_index:03d}.pt"
+        recorded = [h for h in self.state["history"] if h["round"] == round_index]
+        if recorded and "checkpoint_sha256" in recorded[-1]:  # runs before the checksums had none
+            checkpoint.verify(path, recorded[-1]["checkpoint_sha256"])
+        return path
 
     def run(
         self,
@@ -238,7 +250,7 @@ class DaggerRun:
         ``seed=``). Without evaluation episodes it is the last round. Returns the chosen round.
         """
         chosen = final_round(self.state["history"])
-        policy = checkpoint.load_policy(self.out / "checkpoints" / f"round_{chosen:03d}.pt")
+        policy = checkpoint.load_policy(self._verified_checkpoint(chosen))
         checkpoint.save(self.out / "policy.pt", policy, round=chosen)
         self.state["final_round"] = chosen
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
@@ -246,7 +258,9 @@ class DaggerRun:
 
     def run_round(self, r: int, log: Logger, progress: Any = None) -> None:
         d = self.s.dagger
-        rng = np.random.default_rng([self.s.seed, r])
+        # Two streams: a round whose shard survived a kill skips the rollouts, and its retraining
+        # must still draw the same batches.
+        rng, train_rng = np.random.default_rng([self.s.seed, r]), np.random.default_rng([self.s.seed, r, 1])
         beta = d.beta(r)
         log("dagger/beta", beta, r)
         started = time.perf_counter()
@@ -281,7 +295,7 @@ class DaggerRun:
                 log(f"train/{key}", val, self.state["step"])
 
         losses = fit(
-            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, rng, log_batch,
+            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, train_rng, log_batch,
             d.mirror_prob, d.lr_at,
         )  # fmt: skip
         trained = time.perf_counter()
@@ -297,13 +311,15 @@ class DaggerRun:
         for tag, seconds in (("collect", collected - started), ("train", trained - collected),
                              ("eval", evaluated - trained)):  # fmt: skip
             log(f"time/{tag}_s", seconds, r)
-        checkpoint.save(
+        digest = checkpoint.save(
             self.out / "checkpoints" / f"round_{r:03d}.pt", self.policy,
             optimizer=self.optimizer.state_dict(), round=r, step=self.state["step"],
         )  # fmt: skip
+        kill_point("state_write")
         self.state["completed_rounds"] = r + 1
         self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]), **losses,
-                                      **{f"eval_{k}": v for k, v in summary.items()}})  # fmt: skip
+                                      **{f"eval_{k}": v for k, v in summary.items()},
+                                      "checkpoint_sha256": digest})  # fmt: skip
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
 
 

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from primer_il.faults import kill_point
+
 #: Arrays of a shard; the leading axis is the sample.
 FIELDS = (
     "own", "obstacles", "obstacles_mask", "agents", "agents_mask",  # the observation
@@ -35,17 +37,22 @@ class CorruptShardError(RuntimeError):
     """A shard is missing, unreadable or does not match its manifest checksum."""
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the new one, never a mix."""
+def atomic_write_bytes(path: Path, data: bytes, point: str | None = None) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the new one, never a mix.
+
+    ``point`` names the :func:`~primer_il.faults.kill_point` between writing and renaming.
+    """
     tmp = path.with_name(f".{path.name}.tmp")
     with open(tmp, "wb") as fh:
         fh.write(data)
         fh.flush()
         os.fsync(fh.fileno())
+    if point is not None:
+        kill_point(point)
     os.replace(tmp, path)
 
 
-def _sha256(data: bytes) -> str:
+def sha256(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
@@ -83,8 +90,9 @@ class ShardStore:
         np.savez(buf, **{k: arrays[k] for k in FIELDS})
         data = buf.getvalue()
         name = f"round_{round_index:03d}.npz"
-        atomic_write_bytes(self.root / name, data)
-        entry = {"round": round_index, "file": name, "samples": sizes.pop(), "sha256": _sha256(data)}
+        atomic_write_bytes(self.root / name, data, point="shard_write")
+        kill_point("manifest_write")
+        entry = {"round": round_index, "file": name, "samples": sizes.pop(), "sha256": sha256(data)}
         entries = sorted([*self.entries(), entry], key=lambda e: e["round"])
         atomic_write_bytes(self.manifest_path, json.dumps({"shards": entries}, indent=1).encode())
         return entry
@@ -96,7 +104,7 @@ class ShardStore:
             data = path.read_bytes()
         except OSError as exc:
             raise CorruptShardError(f"shard {path} listed in the manifest cannot be read: {exc}") from None
-        if _sha256(data) != entry["sha256"]:
+        if sha256(data) != entry["sha256"]:
             raise CorruptShardError(f"shard {path} does not match its manifest checksum (corrupted)")
         with np.load(io.BytesIO(data)) as npz:
             return {k: npz[k] for k in FIELDS}

@@ -24,6 +24,7 @@ from multiprocessing import get_context
 from typing import Any, Protocol
 
 from experts.expert import Label
+from primer_il.faults import kill_point
 
 BACKENDS = ("serial", "process", "ray")
 ExpertFactory = Callable[[], Any]
@@ -103,6 +104,7 @@ def _exit_with_parent(parent: int) -> None:
 
 
 def _solve_in_worker(obs: dict) -> Label:
+    kill_point("worker_label")
     return _worker_expert.solve(obs)
 
 
@@ -165,6 +167,7 @@ class _LabelActor:
         self.expert = make_expert()
 
     def solve(self, obs: dict) -> Label:
+        kill_point("worker_label")
         return self.expert.solve(obs)
 
 

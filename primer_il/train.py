@@ -24,8 +24,10 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from experts.expert import Expert
+from primer_il.checkpoint import CorruptCheckpointError
 from primer_il.config import GROUPS, TrainConfig, register, settings_from
 from primer_il.dagger import DaggerRun, TrainSettings
+from primer_il.dataset import CorruptShardError
 from primer_il.executors import ExecutorConfig, make_executor
 from primer_il.overrides import ConfigError, preflight
 
@@ -84,7 +86,12 @@ def _hydra_main(cfg: DictConfig) -> None:
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(2)
     torch.set_num_threads(threads)
-    train(settings, executor_cfg, HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
+    try:
+        train(settings, executor_cfg, HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
+    except (CorruptShardError, CorruptCheckpointError) as exc:
+        # Training on damaged data would be silent; stop and say which file to look at.
+        print(f"primer_il.train: error: {exc}", file=sys.stderr)
+        sys.exit(1)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -6,40 +6,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
-import numpy as np
 import pytest
-import torch
+from training_runs import TINY, assert_same_run, manifest, train_cli
 
 from primer_il.checkpoint import load_policy
 from primer_il.curves import read_scalars
 from primer_il.dagger import final_round
-from primer_il.dataset import FIELDS, ShardStore
-
-# IPOPT's CPU-time budget (1 s per solve by default) is lifted: on a loaded machine a solve near
-# the budget could time out in one run and not in the other, and the resume test compares runs.
-TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1",
-        "expert.max_cpu_time=60"]  # fmt: skip
-
-
-def _train(*args, **kwargs):
-    return subprocess.run(
-        [sys.executable, "-m", "primer_il.train", *args], capture_output=True, text=True, **kwargs
-    )
-
-
-def _manifest(run: Path) -> list[dict]:
-    return json.loads((run / "shards" / "manifest.json").read_text())["shards"]
-
-
-@pytest.fixture(scope="module")
-def tiny_run(tmp_path_factory):
-    run = tmp_path_factory.mktemp("train") / "run"
-    started = time.perf_counter()
-    proc = _train(*TINY, f"hydra.run.dir={run}", timeout=300)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return run, time.perf_counter() - started
 
 
 def test_a_tiny_run_writes_everything(tiny_run):
@@ -48,7 +21,7 @@ def test_a_tiny_run_writes_everything(tiny_run):
     state = json.loads((run / "state.json").read_text())
     assert state["completed_rounds"] == 2 and [h["round"] for h in state["history"]] == [0, 1]
     assert state["final_round"] == final_round(state["history"])
-    assert [e["round"] for e in _manifest(run)] == [0, 1]
+    assert [e["round"] for e in manifest(run)] == [0, 1]
     assert sorted(p.name for p in (run / "checkpoints").iterdir()) == ["round_000.pt", "round_001.pt"]
     policy = load_policy(run / "policy.pt")
     assert sum(p.numel() for p in policy.parameters()) > 3_000_000
@@ -77,23 +50,10 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     assert json.loads(state_path.read_text())["completed_rounds"] == 1
-    resumed = _train(f"resume={run}", timeout=300)
+    resumed = train_cli(f"resume={run}", timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert "resuming" in resumed.stdout
-    # Every round once, with the same samples as the uninterrupted run: nothing lost or duplicated
-    # (only the measured solve times differ).
-    assert [e["round"] for e in _manifest(run)] == [e["round"] for e in _manifest(reference)] == [0, 1]
-    ours, theirs = ShardStore(run / "shards"), ShardStore(reference / "shards")
-    for mine, ref in zip(ours.entries(), theirs.entries(), strict=True):
-        a, b = ours.read(mine), theirs.read(ref)
-        for key in FIELDS:
-            if key != "solve_time":
-                np.testing.assert_allclose(a[key], b[key], atol=1e-6, err_msg=key)
-    state = json.loads(state_path.read_text())
-    assert [h["round"] for h in state["history"]] == [0, 1]
-    a, b = load_policy(run / "policy.pt"), load_policy(reference / "policy.pt")
-    for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
-        torch.testing.assert_close(pa, pb)
+    assert_same_run(run, reference)
 
 
 @pytest.mark.parametrize(
@@ -114,7 +74,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
     ],
 )
 def test_bad_config_fails_at_start_with_one_line(override, named, tmp_path):
-    proc = _train(override, f"hydra.run.dir={tmp_path / 'run'}", timeout=120)
+    proc = train_cli(override, f"hydra.run.dir={tmp_path / 'run'}", timeout=120)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and named in lines[0], proc.stderr
@@ -122,7 +82,7 @@ def test_bad_config_fails_at_start_with_one_line(override, named, tmp_path):
 
 
 def test_resume_needs_a_run_directory(tmp_path):
-    proc = _train(f"resume={tmp_path}", timeout=120)
+    proc = train_cli(f"resume={tmp_path}", timeout=120)
     assert proc.returncode == 2 and "not a training run directory" in proc.stderr
 
 
