@@ -16,7 +16,9 @@ among the collision-free candidates, or the lowest score overall when none is co
 stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
 the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
 repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path.
+slower trajectory instead of the choice of a worse path. A learned planner can also ask for the
+jerk-regularized versions of its candidates (``smoothing``, :mod:`experts.smoothing`), which
+repair the jerk of short trajectories without slowing them down.
 The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
 their predicted splines from the observation, held at the end of the 6 s horizon.
 """
@@ -33,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from experts.config import ExpertConfig
 from experts.scene import Scene, scene_from_observation
 from experts.scoring import score_candidates
+from experts.smoothing import smoothed
 from primer_env.core.bspline import BSpline, segment_matrices
 from primer_env.core.camera import GRAVITY
 from primer_env.core.trajectory import (
@@ -180,13 +183,19 @@ def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
     return out
 
 
-def select(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) -> FloatArray:
+def select(
+    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, smoothing: float = 0.0
+) -> FloatArray:
     """The trajectory to fly: the best of ``actions`` and of their slowed-down versions.
 
-    Returns the chosen action (22,) (see the module docstring).
+    With ``smoothing > 0`` the jerk-regularized versions of ``actions``
+    (:func:`experts.smoothing.smoothed` with that weight) are proposed too, before the
+    slowed-down ones. Returns the chosen action (22,) (see the module docstring).
     """
     cfg = config or _default_config()
     actions = _checked(actions)
+    if smoothing:
+        actions = np.concatenate([actions, smoothed(obs, actions, smoothing, cfg.limits.j)])
     scene = scene_from_observation(obs)
     measured = _measure(scene, actions, cfg)
     slow = measured.violation > 0.0

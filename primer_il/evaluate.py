@@ -6,7 +6,8 @@
 
 ``planner`` is ``primer`` (the student in ``checkpoint``, by default the shipped policy
 :data:`primer_il.checkpoint.PRETRAINED`), ``parm`` or ``parm_star`` (the experts of
-``configs/expert/``, with ``num_trajs`` solutions per replan). Seeds are ``seed .. seed+episodes-1``
+``configs/expert/``, with ``num_trajs`` solutions per replan); ``smoothing=0`` turns off the
+student's smoothing repair (:mod:`experts.smoothing`). Seeds are ``seed .. seed+episodes-1``
 (the default ``seed`` is the training runs' first held-out seed). ``scenario``, ``num_drones``
 and ``num_obstacles`` set those env fields; any other env field is ``env.<field>=...``.
 """
@@ -40,6 +41,7 @@ class EvaluateConfig:
     checkpoint: str | None = None
     planner: str = "primer"
     precision: str = "int8"
+    smoothing: float | None = None  # primer: the smoothing repair's weight (None: the planner's default)
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -53,21 +55,27 @@ class EvaluateConfig:
 
 def make_planner(cfg: EvaluateConfig) -> Planner:
     """The planner named by ``cfg.planner``; raises ``ValueError``/``FileNotFoundError``."""
-    return build_planner(cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision)
+    return build_planner(cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision, cfg.smoothing)
 
 
 def build_planner(
-    name: str, num_trajs: int = 1, checkpoint: str | None = None, precision: str = "int8"
+    name: str,
+    num_trajs: int = 1,
+    checkpoint: str | None = None,
+    precision: str = "int8",
+    smoothing: float | None = None,
 ) -> Planner:
-    """``primer`` (the student in ``checkpoint``, default the shipped policy) or an expert
-    (``parm`` / ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
+    """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
+    defaults to :data:`primer_il.planner.SMOOTHING`) or an expert (``parm`` / ``parm_star`` from
+    ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     if name == "primer":
         from primer_il.checkpoint import load_policy
-        from primer_il.planner import StudentPlanner
+        from primer_il.planner import SMOOTHING, StudentPlanner
 
-        return StudentPlanner(load_policy(checkpoint), precision=precision)
+        smoothing = SMOOTHING if smoothing is None else smoothing
+        return StudentPlanner(load_policy(checkpoint), precision=precision, smoothing=smoothing)
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 
