@@ -16,9 +16,9 @@ among the collision-free candidates, or the lowest score overall when none is co
 stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
 the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
 repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path. A learned planner can also ask for the
-jerk-regularized versions of its candidates (``smoothing``, :mod:`experts.smoothing`), which
-repair the jerk of short trajectories without slowing them down.
+slower trajectory instead of the choice of a worse path. A learned planner can also have its
+candidates replaced by their jerk-regularized versions first (``smoothing``,
+:mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them down.
 The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
 their predicted splines from the observation, held at the end of the 6 s horizon.
 """
@@ -188,14 +188,14 @@ def select(
 ) -> FloatArray:
     """The trajectory to fly: the best of ``actions`` and of their slowed-down versions.
 
-    With ``smoothing > 0`` the jerk-regularized versions of ``actions``
-    (:func:`experts.smoothing.smoothed` with that weight) are proposed too, before the
-    slowed-down ones. Returns the chosen action (22,) (see the module docstring).
+    With ``smoothing > 0`` the candidates are first replaced by their jerk-regularized versions
+    (:func:`experts.smoothing.smoothed` with that weight). Returns the chosen action (22,) (see
+    the module docstring).
     """
     cfg = config or _default_config()
     actions = _checked(actions)
     if smoothing:
-        actions = np.concatenate([actions, smoothed(obs, actions, smoothing, cfg.limits.j)])
+        actions = smoothed(obs, actions, smoothing, cfg.limits.j)
     scene = scene_from_observation(obs)
     measured = _measure(scene, actions, cfg)
     slow = measured.violation > 0.0

@@ -15,8 +15,12 @@ with the start state (``q0..q2``, from the observed velocity and acceleration) a
 held as the encoding holds them. The problem is quadratic with the same 5 x 5 matrix for the three
 axes, ``I + c G`` with ``G = Jᵀ J`` the jerk Gram matrix of a duration-1 spline and
 ``c = weight SIGMA^2 / (N T^6 j_max^2)``; one eigendecomposition of ``G`` solves it for every
-candidate and duration at once. Yaw and the total time are unchanged. The result is a proposal
-like any other: the selection scores it and keeps it only if it is better.
+candidate and duration at once. Yaw and the total time are unchanged. The selection then scores
+the repaired candidates like any others (a long trajectory, where ``c`` is tiny, is left nearly as
+it was). Offering both the originals and the repaired versions was tried too: it scored 12
+candidates instead of 6 (+0.1 ms) and did worse (mean cost 30.9 against 28.1 on the shipped
+policy's 20 test episodes), though with fewer limit violations in flight (0.42 % of samples against
+1.0 %).
 """
 
 from __future__ import annotations

@@ -13,7 +13,8 @@ from primer_il.inference import InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
 
 #: Default weight of the smoothing repair. On the single trefoil (shipped policy, 20 test seeds)
-#: weights 10-100 all gave mean costs of 30-31 against 62.6 without (travel 6.8 s against 8.9 s).
+#: it gave a mean cost of 28.1 against 62.6 without (travel 6.7 s against 8.9 s); weights 10-100
+#: were within 1 of each other when tried (with the originals offered beside the repairs).
 SMOOTHING = 30.0
 
 
@@ -28,8 +29,8 @@ class StudentPlanner:
 
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
     construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing`` is the weight
-    of the jerk-regularized candidates offered to the selection (:mod:`experts.smoothing`;
-    ``0`` offers none).
+    of the jerk repair applied to the candidates before the selection (:mod:`experts.smoothing`;
+    ``0`` leaves them as the network made them).
     """
 
     def __init__(
