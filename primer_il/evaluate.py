@@ -21,14 +21,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
 from experts.config import ExpertConfig
 from primer_env.config import EnvConfig
 from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
-from primer_il.overrides import ConfigError, preflight
+from primer_il.overrides import ConfigError, compose_checked
 from primer_il.schema import build, mutable_schema
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
@@ -101,12 +99,9 @@ def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ConfigStore.instance().store(name="evaluate_schema", node=EvaluateConfig)
     args = sys.argv[1:] if argv is None else argv
     try:
-        args = preflight(args, CONFIG_DIR, EvaluateConfig)
-        with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
-            node = compose(config_name="evaluate", overrides=args)
+        node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig)
         cfg = EvaluateConfig(**{k: node[k] for k in node if k != "env"}, env=OmegaConf.to_container(node.env))
         results, summary = run(cfg)
     except (ConfigError, ValueError, FileNotFoundError) as exc:

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import hashlib
 import json
 import logging
 import os
@@ -39,15 +38,13 @@ from typing import Any
 
 import numpy as np
 import torch
-from hydra import compose, initialize_config_dir
-from hydra.core.config_store import ConfigStore
 from torch import nn
 
 from primer_env.core.trajectory import ACTION_DIM
 from primer_env.observation import OBS_KEYS, OWN_DIM, SLOT_DIM
 from primer_il.checkpoint import PRETRAINED, load_policy
-from primer_il.dataset import atomic_write_bytes
-from primer_il.overrides import ConfigError, preflight
+from primer_il.dataset import atomic_write_bytes, sha256
+from primer_il.overrides import ConfigError, compose_checked
 from primer_il.policy import StudentPolicy
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
@@ -339,7 +336,7 @@ def sidecar(path: Path, fmt: str, policy: StudentPolicy, checkpoint: Path, **ext
         "(mask 1), padding after (mask 0); outputs: K normalized trajectories in [-1, 1] in the "
         "env's action encoding, float32 weights (choose one with experts.selection.select)",
         "source_checkpoint": str(checkpoint),
-        "source_sha256": hashlib.sha256(checkpoint.read_bytes()).hexdigest(),
+        "source_sha256": sha256(checkpoint.read_bytes()),
         "policy_config": dataclasses.asdict(policy.config),
         "torch_version": torch.__version__,
         "exported": time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -406,12 +403,9 @@ def sidecar_path(out: str | os.PathLike) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     """The command line (see the module docstring); a bad setting exits 2 with one line."""
-    ConfigStore.instance().store(name="export_schema", node=ExportConfig)
     args = sys.argv[1:] if argv is None else argv
     try:
-        args = preflight(args, CONFIG_DIR, ExportConfig)
-        with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
-            node = compose(config_name="export", overrides=args)
+        node = compose_checked(args, CONFIG_DIR, "export", ExportConfig)
         cfg = ExportConfig(**{k: node[k] for k in node})
         out, info = run(cfg)
     except (ConfigError, ValueError, FileNotFoundError) as exc:

@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Collection
 from pathlib import Path
 
+from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -60,6 +62,17 @@ def preflight(
             except OmegaConfBaseException as exc:
                 raise ConfigError(f"invalid value for {key}: {str(exc).splitlines()[0]}") from None
     return args
+
+
+def compose_checked(
+    args: list[str], config_dir: str, config_name: str, schema_cls: type, groups: Collection[str] = ()
+) -> DictConfig:
+    """Register ``schema_cls`` as ``<config_name>_schema``, check ``args`` (:func:`preflight`) and
+    compose ``config_name`` from ``config_dir`` with them (the CLIs that do not use ``hydra.main``)."""
+    ConfigStore.instance().store(name=f"{config_name}_schema", node=schema_cls)
+    args = preflight(args, config_dir, schema_cls, groups)
+    with initialize_config_dir(config_dir=config_dir, version_base=None):
+        return compose(config_name=config_name, overrides=args)
 
 
 def _check_option(config_dir: str, group: str, option: str) -> None:

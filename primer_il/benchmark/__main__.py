@@ -21,8 +21,6 @@ import sys
 import time
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
@@ -30,18 +28,14 @@ from primer_il.benchmark import figures, report, video
 from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, settings
 from primer_il.benchmark.episodes import EpisodeLog
 from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs
-from primer_il.overrides import ConfigError, preflight
+from primer_il.overrides import ConfigError, compose_checked
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG_DIR = str(ROOT / "configs" / "benchmark")
 
 
 def compose_config(args: list[str]) -> BenchmarkConfig:
-    ConfigStore.instance().store(name="benchmark_schema", node=BenchmarkConfig)
-    args = preflight(args, CONFIG_DIR, BenchmarkConfig, groups=("suite",))
-    with initialize_config_dir(config_dir=CONFIG_DIR, version_base=None):
-        node = compose(config_name="benchmark", overrides=args)
-    return OmegaConf.to_object(node)
+    return OmegaConf.to_object(compose_checked(args, CONFIG_DIR, "benchmark", BenchmarkConfig, ("suite",)))
 
 
 def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
