@@ -8,7 +8,7 @@ defaults:
   - policy: primer
   - dagger: default
   - executor: process
-  - mix: none
+  - mix: paper
   - _self_
 
 seed: 0

@@ -112,6 +112,6 @@ def ship(policy_path: str | os.PathLike, note: str = "") -> Path:
 if __name__ == "__main__":  # python -m primer_il.checkpoint RUN_DIR/policy.pt ["note"]
     import sys
 
-    if len(sys.argv) not in (2, 3):
+    if len(sys.argv) not in (2, 3) or sys.argv[1] in ("-h", "--help"):
         sys.exit("usage: python -m primer_il.checkpoint POLICY.pt [NOTE]  (ships it as the default policy)")
     print(f"shipped {ship(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else '')}")

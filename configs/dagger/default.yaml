@@ -1,10 +1,10 @@
-# The default run, sized for a 2-core laptop (under 45 minutes).
+# The default run, sized for a 2-core laptop (under 45 minutes: 29 min for runs/mix2).
 rounds: 12
-episodes_per_round: 16
+episodes_per_round: 12  # over 8 parallel envs, 2 per variant of mix=paper (the default mix)
 parallel_envs: 8
 beta_schedule: linear
 beta_rounds: 4          # beta: 1, 0.75, 0.5, 0.25, then 0
-epochs: 25              # passes over all data so far, each round
+epochs: 20              # passes over all data so far, each round
 batch_size: 64
 lr: 1.0e-3
 lr_schedule: cosine    # each round decays 1e-3 -> 1e-5 (fits the aggregated data better than constant)

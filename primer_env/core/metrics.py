@@ -17,7 +17,11 @@ Sampled at every simulation step of one episode; nothing is carried across episo
 - ``plans_committed`` / ``plans_reverted`` / ``plans_late``: outcomes of the replanning cycles.
 - ``collisions_*``: colliding pair-samples (a pair in collision during one sample counts once).
 - ``cost``: the expert cost (:mod:`primer_env.core.cost`) of each drone's executed trajectory,
-  averaged over drones; ``acc_integral`` and ``jerk_integral`` are ``int |a| dt`` and ``int |j| dt``.
+  averaged over drones; ``cost_<term>`` are its weighted terms (``jerk``, ``yaw``, ``fov``,
+  ``final``, ``time``; they sum to ``cost``). ``final`` is measured where the episode ends, so
+  with one drone it reflects how fast the drone enters the ``goal_tolerance`` sphere in the last
+  step (the episode ends at the end of the step in which the last drone arrived).
+  ``acc_integral`` and ``jerk_integral`` are ``int |a| dt`` and ``int |j| dt``.
 """
 
 from __future__ import annotations
@@ -46,6 +50,11 @@ METRIC_KEYS = (
     "compute_time_mean_ms",
     "num_replans",
     "cost",
+    "cost_jerk",
+    "cost_yaw",
+    "cost_fov",
+    "cost_final",
+    "cost_time",
     "acc_integral",
     "jerk_integral",
     "duration",
@@ -203,13 +212,14 @@ class EpisodeMetrics:
         travel = float(np.nanmax(self.arrival)) if arrived else self.t_end
         w = self.weights
         final_err = np.sum((self.final_pos - self.goals) ** 2, axis=1)
-        per_drone_cost = (
-            w.jerk * self.jerk_sq
-            + w.yaw * self.yaw_acc_sq
-            + w.fov * self.fov_int
-            + w.final * final_err
-            + w.time * travel
-        )
+        terms = {
+            "cost_jerk": w.jerk * self.jerk_sq,
+            "cost_yaw": w.yaw * self.yaw_acc_sq,
+            "cost_fov": w.fov * self.fov_int,
+            "cost_final": w.final * final_err,
+            "cost_time": np.full(self.n, w.time * travel),
+        }
+        per_drone_cost = sum(terms.values())
         ranged = self.range_count.sum()
         ct = np.asarray(self.compute_times) * 1e3
         frames = self.max_run * self.dt / self.frame_dt
@@ -227,6 +237,7 @@ class EpisodeMetrics:
             "compute_time_mean_ms": float(np.mean(ct)) if len(ct) else 0.0,
             "num_replans": float(len(ct)),
             "cost": float(per_drone_cost.mean()),
+            **{key: float(val.mean()) for key, val in terms.items()},
             "acc_integral": float(self.acc_abs.mean()),
             "jerk_integral": float(self.jerk_abs.mean()),
             "duration": self.t_end,

@@ -123,3 +123,21 @@ def test_the_final_policy_is_the_best_held_out_round():
     assert final_round([{"round": 0}, {"round": 1}]) == 1  # no evaluation: the last round
     with pytest.raises(ValueError):
         final_round([])
+
+
+def test_the_default_config_trains_on_the_papers_scenarios():
+    from primer_il.config import TrainConfig, settings_from
+    from primer_il.overrides import compose_checked
+    from primer_il.train import CONFIG_DIR
+
+    cfg = compose_checked([], CONFIG_DIR, "train", TrainConfig, ("mix",))
+    settings, _, _ = settings_from(cfg)  # every variant is a valid EnvConfig
+    shapes = [(e.scenario, e.num_drones, e.num_obstacles) for e in settings.env_mix]
+    assert shapes == [
+        ("single_trefoil", None, None),
+        ("position_exchange", 1, 2),
+        ("position_exchange", 3, 2),
+        ("random", 2, 2),
+    ]
+    none, _, _ = settings_from(compose_checked(["mix=none"], CONFIG_DIR, "train", TrainConfig, ("mix",)))
+    assert none.env_mix == ()

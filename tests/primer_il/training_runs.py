@@ -13,10 +13,11 @@ import torch
 from primer_il.checkpoint import load_policy
 from primer_il.dataset import FIELDS, ShardStore
 
+# mix=none: one drone per episode keeps the tiny runs small (the default mix labels 3-drone scenes).
 # IPOPT's CPU-time budget (1 s per solve by default) is lifted: on a loaded machine a solve near
 # the budget could time out in one run and not in the other, and the resume tests compare runs.
-TINY = ["dagger=tiny", "executor=serial", "env.max_time=3", "eval_env.max_time=3", "dagger.eval_episodes=1",
-        "expert.max_cpu_time=60"]  # fmt: skip
+TINY = ["dagger=tiny", "mix=none", "executor=serial", "env.max_time=3", "eval_env.max_time=3",
+        "dagger.eval_episodes=1", "expert.max_cpu_time=60"]  # fmt: skip
 
 
 def train_cli(*args: str, env: dict | None = None, **kwargs) -> subprocess.CompletedProcess:

@@ -214,7 +214,11 @@ def test_executed_cost_terms():
     )
     m.record_arrival(0, 1.0)
     # 1 s * 25 + 2 * 1 s * 4 + 3 * 1 s * (-0.5) + 4 * 4 + 0.5 * 1.0 (travel time).
-    assert m.summary()["cost"] == pytest.approx(25.0 + 8.0 - 1.5 + 16.0 + 0.5)
+    s = m.summary()
+    assert s["cost"] == pytest.approx(25.0 + 8.0 - 1.5 + 16.0 + 0.5)
+    terms = {"jerk": 25.0, "yaw": 8.0, "fov": -1.5, "final": 16.0, "time": 0.5}
+    for term, val in terms.items():
+        assert s[f"cost_{term}"] == pytest.approx(val)
     assert m.summary()["jerk_integral"] == pytest.approx(5.0)
 
 
