@@ -14,6 +14,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: Relative excess over a limit below which a sample is not a violation: the solver's constraint
+#: tolerance (the expert's solutions sit on their limits, within about 1e-7).
+LIMIT_TOL = 1e-6
+
 
 @njit(cache=True, fastmath=False)
 def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - compiled
@@ -102,15 +106,17 @@ def score_candidates(
                 psi_acc += basis_yaw[2, i, j] * yaw[j]
             psi_rate /= T
             psi_acc /= T * T
-            # Limits, per axis: v, a, j (orders 1..3), then the yaw rate.
+            # Limits on v, a, j (orders 1..3), then the yaw rate. Frame f is rotated by the
+            # drone's yaw, which the observation does not carry, so a per-axis world limit is kept
+            # as the expert keeps it: on the horizontal norm and on the vertical component.
             for order in range(1, 4):
-                for ax in range(3):
-                    r = abs(deriv[order, ax]) / limits[order - 1]
-                    if r > 1.0:
+                horizontal = np.sqrt(deriv[order, 0] ** 2 + deriv[order, 1] ** 2)
+                for r in (horizontal / limits[order - 1], abs(deriv[order, 2]) / limits[order - 1]):
+                    if r > 1.0 + LIMIT_TOL:
                         violation[c] += r - 1.0
                     worst = max(worst, r ** exponents[order - 1])
             r = abs(psi_rate) / limits[3]
-            if r > 1.0:
+            if r > 1.0 + LIMIT_TOL:
                 violation[c] += r - 1.0
             worst = max(worst, r)
             yaw_cost += quad[i] * psi_acc * psi_acc

@@ -9,6 +9,11 @@ section 9) on samples of each candidate in frame f (the loop over samples is com
     collision = sum over samples and known obstacles / agents of the box penetration depth (m)
     violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
 
+The v, a and j limits are held as the expert's NLP holds them: on the horizontal norm and on the
+vertical component, because frame f is rotated by the drone's yaw, which the observation does not
+carry; a per-axis test in frame f would pass a diagonal that exceeds a world axis's limit by up to
+sqrt 2 (the environment measures the limits per world axis).
+
 and ranks by ``score = cost + PENALTY * (collision + violation)``. The pick is the lowest score
 among the collision-free candidates, or the lowest score overall when none is collision-free.
 
@@ -19,6 +24,9 @@ repair, checked again like any candidate). A learned planner's near-miss in timi
 slower trajectory instead of the choice of a worse path. A learned planner can also have its
 candidates replaced by their jerk-regularized versions first (``smoothing``,
 :mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them down.
+:func:`select_checked` also reports whether the pick is feasible (free of collision and within
+every limit, as scored), so that a planner can keep flying its committed plan instead, as the
+experts do when a solve fails.
 The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
 their predicted splines from the observation, held at the end of the 6 s horizon.
 """
@@ -183,6 +191,14 @@ def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
     return out
 
 
+class Choice(NamedTuple):
+    """What :func:`select_checked` picked: the action ``(22,)`` and whether, as scored, it is free
+    of collision and within every limit (``False`` when no candidate, slowed down or not, is)."""
+
+    action: FloatArray
+    feasible: bool
+
+
 def select(
     obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, smoothing: float = 0.0
 ) -> FloatArray:
@@ -190,8 +206,15 @@ def select(
 
     With ``smoothing > 0`` the candidates are first replaced by their jerk-regularized versions
     (:func:`experts.smoothing.smoothed` with that weight). Returns the chosen action (22,) (see
-    the module docstring).
+    the module docstring), feasible or not; :func:`select_checked` also says which.
     """
+    return select_checked(obs, actions, config, smoothing).action
+
+
+def select_checked(
+    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, smoothing: float = 0.0
+) -> Choice:
+    """:func:`select`, with the chosen candidate's feasibility (see :class:`Choice`)."""
     cfg = config or _default_config()
     actions = _checked(actions)
     if smoothing:
@@ -205,4 +228,6 @@ def select(
         actions = np.concatenate([actions, repaired])
         extra = _measure(scene, repaired, cfg)
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
-    return actions[_ranked(measured).best]
+    best = _ranked(measured).best
+    feasible = bool(measured.collision[best] <= 0.0 and measured.violation[best] <= 0.0)
+    return Choice(actions[best], feasible)

@@ -125,7 +125,9 @@ def collect(
             stats.solve_times.append(label.solve_time)
             use_expert = rng.random() < beta
             if candidates is not None and (not use_expert or not label.ok):
-                actions[i][agent] = student.choose(obs, candidates[n])  # type: ignore[union-attr]
+                action = student.choose(obs, candidates[n])  # type: ignore[union-attr]
+                if action is not None:  # None: the student keeps the committed plan
+                    actions[i][agent] = action
                 stats.student_decisions += 1
             elif label.ok:
                 actions[i][agent] = label.actions[0]

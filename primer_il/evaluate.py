@@ -40,6 +40,7 @@ class EvaluateConfig:
     planner: str = "primer"
     precision: str = "int8"
     smoothing: float | None = None  # primer: the smoothing repair's weight (None: the planner's default)
+    keep_when_infeasible: bool = True  # primer: keep the committed plan when no candidate is feasible
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -53,7 +54,9 @@ class EvaluateConfig:
 
 def make_planner(cfg: EvaluateConfig) -> Planner:
     """The planner named by ``cfg.planner``; raises ``ValueError``/``FileNotFoundError``."""
-    return build_planner(cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision, cfg.smoothing)
+    return build_planner(
+        cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision, cfg.smoothing, cfg.keep_when_infeasible
+    )
 
 
 def build_planner(
@@ -62,9 +65,11 @@ def build_planner(
     checkpoint: str | None = None,
     precision: str = "int8",
     smoothing: float | None = None,
+    keep_when_infeasible: bool = True,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
-    defaults to :data:`primer_il.planner.SMOOTHING`) or an expert (``parm`` / ``parm_star`` from
+    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible`` as in
+    :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
     ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
@@ -73,7 +78,12 @@ def build_planner(
         from primer_il.planner import SMOOTHING, StudentPlanner
 
         smoothing = SMOOTHING if smoothing is None else smoothing
-        return StudentPlanner(load_policy(checkpoint), precision=precision, smoothing=smoothing)
+        return StudentPlanner(
+            load_policy(checkpoint),
+            precision=precision,
+            smoothing=smoothing,
+            keep_when_infeasible=keep_when_infeasible,
+        )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 

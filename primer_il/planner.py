@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from experts.config import ExpertConfig
-from experts.selection import select
+from experts.selection import select_checked
 from primer_il.inference import InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
 
@@ -23,9 +23,17 @@ class StudentPlanner:
 
     ``propose(observations)`` returns the K candidates of each observation (one batched forward);
     ``actions(env, obs, infos)`` picks each due drone's trajectory with
-    :func:`experts.selection.select` (a candidate, or a slowed-down candidate) and reports its
-    compute time to the env: the batched forward's time divided among the drones in the batch,
-    plus the drone's own selection.
+    :func:`experts.selection.select_checked` (a candidate, or a slowed-down candidate) and reports
+    its compute time to the env: the batched forward's time divided among the drones in the batch,
+    plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
+    candidate collides with a predicted obstacle or exceeds a limit gets no action: it keeps
+    flying its committed plan, as with an expert whose solve failed (in ``latency_mode="measured"``
+    the attempt still costs its compute time). On 100 seeded 3 + 2 exchanges (``runs/mix2``)
+    this raised success from 96 to 97 %, cut the travel time from 6.66 to 6.47 s and the
+    translational violations from 0.87 to 0.59 % of the samples: a plan that starts above a
+    limit (inherited from a violating one) cannot get back under it at once, so one violating
+    choice led to more. On the single trefoil it made no difference beyond the closed loop's
+    noise with the int8 MLP (mean cost 29.2 against 28.3 on 20 seeds, 29.4 against 29.6 on 50).
 
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
     construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing`` is the weight
@@ -39,12 +47,14 @@ class StudentPlanner:
         selection_config: ExpertConfig | None = None,
         precision: Precision = "int8",
         smoothing: float = SMOOTHING,
+        keep_when_infeasible: bool = True,
     ) -> None:
         if not (np.isfinite(smoothing) and smoothing >= 0):
             raise ValueError(f"smoothing must be a finite number >= 0, got {smoothing}")
         self.network = InferencePolicy(policy, precision)
         self.selection_config = selection_config
         self.smoothing = float(smoothing)
+        self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
 
     def warm_up(self, observations: dict[str, dict]) -> None:
@@ -56,8 +66,10 @@ class StudentPlanner:
         """Candidates ``(n, K, 22)`` (float64, within [-1, 1]) for ``n`` observations."""
         return self.network(observations)
 
-    def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray:
-        return select(obs, candidates, self.selection_config, self.smoothing)
+    def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray | None:
+        """The action to fly from ``candidates``, or ``None`` to keep the committed plan."""
+        pick = select_checked(obs, candidates, self.selection_config, self.smoothing)
+        return pick.action if pick.feasible or not self.keep_when_infeasible else None
 
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
         due = [a for a in env.agents if infos[a]["decision_due"]]
@@ -69,7 +81,9 @@ class StudentPlanner:
         out = {}
         for agent, cand in zip(due, candidates, strict=True):
             t0 = time.perf_counter()
-            out[agent] = self.choose(obs[agent], cand)
+            action = self.choose(obs[agent], cand)
+            if action is not None:
+                out[agent] = action
             self.last_compute_time[agent] = share + time.perf_counter() - t0
             env.unwrapped.set_compute_time(agent, self.last_compute_time[agent])
         return out

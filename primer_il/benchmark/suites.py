@@ -199,8 +199,9 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
     planner.warm_up(obs)
     times = []
     while env.agents:
+        due = [a for a in env.agents if infos[a]["decision_due"]]
         actions = planner.actions(env, obs, infos)
-        times += [planner.last_compute_time[a] for a in actions]
+        times += [planner.last_compute_time[a] for a in due]  # kept plans cost their time too
         obs, _, _, _, infos = env.step(actions)
     decon = env.unwrapped.swarm.decon
     check = sum(d.check_seconds for d in decon) / max(1, sum(d.submitted for d in decon))

@@ -11,6 +11,7 @@ import pytest
 import primer_env
 from experts.config import ExpertConfig
 from experts.scene import scene_from_observation
+from experts.scoring import LIMIT_TOL
 from experts.selection import NUM_SAMPLES, PENALTY, evaluate
 from primer_env.core.bspline import BSpline
 from primer_env.core.camera import attitude_from_flat
@@ -47,11 +48,14 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         if slots:
             depth = np.min(half[None] - np.abs(s.p[:, None] - centres), axis=-1)
             collision = float(np.sum(np.maximum(depth, 0.0)))
-        excess = [np.abs(x) / limit - 1.0 for x, limit in
-                  ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j), (s.yaw_rate, lim.yaw_rate))]  # fmt: skip
+        # Frame f is rotated by the unobserved yaw: the horizontal norm and the vertical component
+        # are held to the per-axis limits (what the expert's NLP bounds).
+        excess = [part / limit - 1.0 for x, limit in ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j))
+                  for part in (np.linalg.norm(x[:, :2], axis=1), np.abs(x[:, 2]))]  # fmt: skip
+        excess.append(np.abs(s.yaw_rate) / lim.yaw_rate - 1.0)
         out["cost"].append(cost)
         out["collision"].append(collision)
-        out["violation"].append(sum(float(np.maximum(e, 0.0).sum()) for e in excess))
+        out["violation"].append(sum(float(np.where(e > LIMIT_TOL, e, 0.0).sum()) for e in excess))
     return {k: np.array(v) for k, v in out.items()}
 
 

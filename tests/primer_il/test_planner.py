@@ -1,0 +1,68 @@
+"""The student as a planner: the pick among its candidates, and keeping the plan when none is
+feasible."""
+
+import numpy as np
+import pytest
+import torch
+
+import primer_env
+from experts.config import ExpertConfig
+from experts.expert import Expert
+from experts.selection import select_checked
+from primer_il.planner import StudentPlanner
+from primer_il.policy import StudentPolicy
+
+CFG = ExpertConfig(variant="parm_star", num_trajs=1)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """A single-trefoil start with the obstacle known, the expert's answer, and a candidate set
+    that runs into the obstacle (every free point at its centre)."""
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs, _ = env.reset(seed=0)
+    o = obs["drone_0"]
+    label = Expert(CFG).solve(o)
+    into = np.zeros((6, 22))
+    into[:, :15] = np.tile(o["obstacles"][0, :3], 5)
+    into[:, 21] = np.linspace(-0.8, 0.0, 6)
+    return obs, label, into
+
+
+@pytest.fixture(scope="module")
+def policy() -> StudentPolicy:
+    torch.manual_seed(0)
+    return StudentPolicy().eval()
+
+
+def test_select_checked_tells_feasible_from_infeasible(scene):
+    obs, label, into = scene
+    assert label.ok
+    ok = select_checked(obs["drone_0"], label.actions, CFG)
+    assert ok.feasible
+    np.testing.assert_array_equal(ok.action, label.actions[0])
+    hit = select_checked(obs["drone_0"], into, CFG)
+    assert not hit.feasible and hit.action.shape == (22,)
+
+
+@pytest.mark.parametrize("keep", [True, False])
+def test_the_planner_keeps_its_plan_only_when_asked(scene, policy, keep):
+    obs, label, into = scene
+    # smoothing=0: the jerk repair would pull these short candidates away from the obstacle.
+    planner = StudentPlanner(policy, CFG, smoothing=0.0, keep_when_infeasible=keep)
+    chosen = planner.choose(obs["drone_0"], into)
+    assert (chosen is None) == keep
+    # A feasible candidate is flown either way.
+    np.testing.assert_array_equal(planner.choose(obs["drone_0"], label.actions), label.actions[0])
+
+
+def test_a_drone_without_a_feasible_candidate_gets_no_action_but_a_compute_time(scene, policy):
+    _, _, into = scene
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs, infos = env.reset(seed=0)
+    while not infos["drone_0"]["decision_due"]:
+        obs, _, _, _, infos = env.step({})
+    planner = StudentPlanner(policy, CFG, smoothing=0.0)
+    planner.propose = lambda observations: np.repeat(into[None], len(observations), axis=0)
+    assert planner.actions(env, obs, infos) == {}
+    assert planner.last_compute_time["drone_0"] > 0.0
