@@ -8,6 +8,7 @@ section 9) on samples of each candidate in frame f (the loop over samples is com
     cost      = c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T + c_fov * int sum_i f_i^3
     collision = sum over samples and known obstacles / agents of the box penetration depth (m)
     violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
+                (excesses below experts.scoring.LIMIT_TOL, the solver's tolerance, not counted)
 
 The v, a and j limits are held as the expert's NLP holds them: on the horizontal norm and on the
 vertical component, because frame f is rotated by the drone's yaw, which the observation does not
@@ -78,7 +79,9 @@ class Scores:
     violation: FloatArray
     score: FloatArray
     best: int
-    peak_ratio: FloatArray  # max over samples of |v|/v_max, sqrt(|a|/a_max), cbrt(|j|/j_max), |yaw rate|/max
+    # max over samples of r_v, sqrt(r_a), cbrt(r_j), |yaw rate|/max, where r_x is the larger of the
+    # horizontal norm and the vertical component of x over its limit
+    peak_ratio: FloatArray
 
 
 @functools.cache
@@ -193,7 +196,9 @@ def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
 
 class Choice(NamedTuple):
     """What :func:`select_checked` picked: the action ``(22,)`` and whether, as scored, it is free
-    of collision and within every limit (``False`` when no candidate, slowed down or not, is)."""
+    of collision with the predicted obstacles and drones and within the v, a, j and yaw-rate limits
+    (``False`` when no candidate, slowed down or not, is). A collision that no candidate can avoid,
+    because the start is already inside an inflated box, does not make the pick infeasible."""
 
     action: FloatArray
     feasible: bool
@@ -229,5 +234,13 @@ def select_checked(
         extra = _measure(scene, repaired, cfg)
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best = _ranked(measured).best
-    feasible = bool(measured.collision[best] <= 0.0 and measured.violation[best] <= 0.0)
-    return Choice(actions[best], feasible)
+    collides = measured.collision[best] > 0.0 and not _starts_inside(scene, cfg)
+    return Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
+
+
+def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:
+    """Whether the start (the origin of frame f) is already inside an inflated box: then every
+    candidate collides at its first sample, and the least-penetrating one is the way out."""
+    centres = np.concatenate([scene.obstacle_ctrl[:, 0], scene.agent_ctrl[:, 0]])  # at t = 0
+    half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + cfg.drone_size / 2.0 + cfg.margin
+    return bool(np.any(np.all(np.abs(centres) < half, axis=1)))

@@ -128,7 +128,7 @@ def collect(
                 action = student.choose(obs, candidates[n])  # type: ignore[union-attr]
                 if action is not None:  # None: the student keeps the committed plan
                     actions[i][agent] = action
-                stats.student_decisions += 1
+                stats.student_decisions += 1  # a kept plan is the student's decision too
             elif label.ok:
                 actions[i][agent] = label.actions[0]
                 stats.expert_decisions += 1

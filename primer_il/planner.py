@@ -26,14 +26,16 @@ class StudentPlanner:
     :func:`experts.selection.select_checked` (a candidate, or a slowed-down candidate) and reports
     its compute time to the env: the batched forward's time divided among the drones in the batch,
     plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
-    candidate collides with a predicted obstacle or exceeds a limit gets no action: it keeps
-    flying its committed plan, as with an expert whose solve failed (in ``latency_mode="measured"``
-    the attempt still costs its compute time). On 100 seeded 3 + 2 exchanges (``runs/mix2``)
-    this raised success from 96 to 97 %, cut the travel time from 6.66 to 6.47 s and the
-    translational violations from 0.87 to 0.59 % of the samples: a plan that starts above a
-    limit (inherited from a violating one) cannot get back under it at once, so one violating
-    choice led to more. On the single trefoil it made no difference beyond the closed loop's
-    noise with the int8 MLP (mean cost 29.2 against 28.3 on 20 seeds, 29.4 against 29.6 on 50).
+    candidate collides with a predicted obstacle or drone, or exceeds a limit, gets no action: it
+    keeps flying its committed plan, as with an expert whose solve failed (in
+    ``latency_mode="measured"`` the attempt still costs its compute time; a drone already inside
+    an inflated box flies the least-penetrating candidate instead). Measured before the
+    selection's limit test was made rotation-invariant, on 100 seeded 3 + 2 exchanges
+    (``runs/mix2``): success 96 -> 97 %, travel 6.66 -> 6.47 s, translational violations
+    0.87 -> 0.59 % of the samples (a plan that starts above a limit, inherited from a violating
+    one, cannot get back under it at once, so one violating choice led to more); on the single
+    trefoil no difference beyond the closed loop's noise (mean cost 29.2 against 28.3 on 20
+    seeds, 29.4 against 29.6 on 50).
 
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
     construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing`` is the weight

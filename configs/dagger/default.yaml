@@ -1,4 +1,5 @@
-# The default run, sized for a 2-core laptop (under 45 minutes: 29 min for runs/mix2).
+# The default run, sized for a 2-core laptop (under 45 minutes: 29 min for runs/mix2, trained with
+# this config before the selection's limit test and keep rule of 2026-12-14, so not bit-identical now).
 rounds: 12
 episodes_per_round: 12  # over 8 parallel envs, 2 per variant of mix=paper (the default mix)
 parallel_envs: 8

@@ -8,7 +8,7 @@ import torch
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from experts.selection import select_checked
+from experts.selection import evaluate, select_checked
 from primer_il.planner import StudentPlanner
 from primer_il.policy import StudentPolicy
 
@@ -66,3 +66,14 @@ def test_a_drone_without_a_feasible_candidate_gets_no_action_but_a_compute_time(
     planner.propose = lambda observations: np.repeat(into[None], len(observations), axis=0)
     assert planner.actions(env, obs, infos) == {}
     assert planner.last_compute_time["drone_0"] > 0.0
+
+
+def test_a_drone_already_inside_an_inflated_box_flies_the_way_out(scene, policy):
+    obs, label, _ = scene
+    inside = {k: np.array(v, copy=True) for k, v in obs["drone_0"].items()}
+    inside["obstacles"][0, :30] = 0.0  # the obstacle's predicted centre on the drone throughout
+    scores = evaluate(inside, label.actions, CFG)
+    assert np.all(scores.collision > 0) and np.all(scores.violation == 0)  # within the limits
+    assert select_checked(inside, label.actions, CFG).feasible  # the collision is unavoidable
+    planner = StudentPlanner(policy, CFG, smoothing=0.0)
+    assert planner.choose(inside, label.actions) is not None
