@@ -142,7 +142,6 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
     """``cost, collision, violation, peak_ratio`` of each action (the compiled loop does the work)."""
     bp, by = _basis_tables()
     lim, w = cfg.limits, cfg.weights
-    inflation = cfg.drone_size / 2.0 + cfg.margin
     st = scene.start
     return _Measured(
         *score_candidates(
@@ -150,7 +149,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
             np.concatenate([st.v, st.a, [st.yaw_rate]]),
             scene.goal,
             np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]),
-            np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + inflation,
+            _half_sizes(scene, cfg),
             len(scene.obstacle_ctrl),
             bp,
             by,
@@ -242,5 +241,10 @@ def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:
     """Whether the start (the origin of frame f) is already inside an inflated box: then every
     candidate collides at its first sample, and the least-penetrating one is the way out."""
     centres = np.concatenate([scene.obstacle_ctrl[:, 0], scene.agent_ctrl[:, 0]])  # at t = 0
-    half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + cfg.drone_size / 2.0 + cfg.margin
-    return bool(np.any(np.all(np.abs(centres) < half, axis=1)))
+    return bool(np.any(np.all(np.abs(centres) < _half_sizes(scene, cfg), axis=1)))
+
+
+def _half_sizes(scene: Scene, cfg: ExpertConfig) -> FloatArray:
+    """Half edges of every obstacle and drone box, inflated like the expert's (half the drone's
+    size plus the margin): the boxes the collision test uses."""
+    return np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + cfg.drone_size / 2.0 + cfg.margin
