@@ -22,9 +22,22 @@ among the collision-free candidates, or the lowest score overall when none is co
 stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
 the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
 repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path. A learned planner can also have its
-candidates replaced by their jerk-regularized versions first (``smoothing``,
-:mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them down.
+slower trajectory instead of the choice of a worse path. Three further repairs are options
+(:class:`Repairs`), for a learned planner's candidates:
+
+- ``smoothing``: the candidates are replaced by their jerk-regularized versions first
+  (:mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them.
+- ``retime``: every candidate is also offered retimed to its limits, its total time multiplied by
+  its peak ratio exactly: sped up when it stays below every limit, slowed down when it exceeds one
+  (this replaces the margin-stretched copies). The expert's solutions sit on their limits (its
+  total time is a decision variable); a student's copy of one rarely does.
+- ``snap_to_goal`` (:func:`snapped_to_goal`): the candidates' end points are moved onto the goal,
+  the change spread over the free control points. The expert's solutions end on the goal (clipped
+  to the planning radius; the final-position weight is 100); the student's end points miss it by
+  decimetres to metres, and as the final term then dominates the score, the pick went to the
+  candidate whose end was closest instead of the best trajectory. When no snapped candidate is
+  feasible (a far goal from rest can lie beyond the longest trajectory's reach), the originals
+  are ranked instead.
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.
@@ -184,12 +197,28 @@ def _default_config() -> ExpertConfig:
 
 #: Margin on the stretch factor (the start state is held, so the scaling is not exact).
 STRETCH_MARGIN = 1.05
+#: How much of the end point's miss each free position control point q3..q7 is moved by in
+#: :func:`snapped_to_goal`: a linear ramp, so the start state (q0..q2) is untouched and the path
+#: bends gradually toward the goal (moving only the last points, or all of them equally, was worse
+#: in closed loop: see docs/training/README.md).
+SNAP_RAMP = np.arange(1, 6) / 5.0
 
 
-def stretched(actions: FloatArray, factor: FloatArray) -> FloatArray:
-    """``actions`` with their total time multiplied by ``factor`` (capped at the maximum time)."""
+def retimed(actions: FloatArray, factor: FloatArray) -> FloatArray:
+    """``actions`` with their total time multiplied by ``factor`` (kept within [T_MIN, T_MAX])."""
     out = np.array(actions, dtype=float)
-    out[:, 21] = action_from_duration(np.minimum(duration_from_action(out[:, 21]) * factor, T_MAX))
+    out[:, 21] = action_from_duration(np.clip(duration_from_action(out[:, 21]) * factor, T_MIN, T_MAX))
+    return out
+
+
+def snapped_to_goal(scene: Scene, actions: FloatArray) -> FloatArray:
+    """``actions`` with their end point moved onto ``scene.goal`` (frame f): control point q_{2+i}
+    moves by ``SNAP_RAMP[i - 1]`` times the miss, i = 1..5 (the results are clipped to [-1, 1])."""
+    out = np.array(actions, dtype=float)
+    free = out[:, :15].reshape(-1, 5, 3) * POS_SCALE
+    miss = scene.goal[None] - free[:, -1]
+    free += SNAP_RAMP[None, :, None] * miss[:, None, :]
+    out[:, :15] = np.clip(free.reshape(-1, 15) / POS_SCALE, -1.0, 1.0)
     return out
 
 
@@ -203,34 +232,58 @@ class Choice(NamedTuple):
     feasible: bool
 
 
-def select(
-    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, smoothing: float = 0.0
-) -> FloatArray:
-    """The trajectory to fly: the best of ``actions`` and of their slowed-down versions.
+@dataclass(frozen=True)
+class Repairs:
+    """The optional repairs of a learned planner's candidates (see the module docstring): the
+    jerk-smoothing weight (``0``: off), retiming to the limits, snapping the end points onto the
+    goal. The default is none of them, which is what an expert's solutions need."""
 
-    With ``smoothing > 0`` the candidates are first replaced by their jerk-regularized versions
-    (:func:`experts.smoothing.smoothed` with that weight). Returns the chosen action (22,) (see
-    the module docstring), feasible or not; :func:`select_checked` also says which.
+    smoothing: float = 0.0
+    retime: bool = False
+    snap_to_goal: bool = False
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
+            raise ValueError(f"smoothing must be a finite number >= 0, got {self.smoothing}")
+
+
+def select(
+    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, repairs: Repairs = Repairs()
+) -> FloatArray:
+    """The trajectory to fly: the best of ``actions`` and of their slowed-down (or ``repairs``'
+    repaired) versions. Returns the chosen action (22,) (see the module docstring), feasible or
+    not; :func:`select_checked` also says which.
     """
-    return select_checked(obs, actions, config, smoothing).action
+    return select_checked(obs, actions, config, repairs).action
 
 
 def select_checked(
-    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, smoothing: float = 0.0
+    obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, repairs: Repairs = Repairs()
 ) -> Choice:
     """:func:`select`, with the chosen candidate's feasibility (see :class:`Choice`)."""
     cfg = config or _default_config()
     actions = _checked(actions)
-    if smoothing:
-        actions = smoothed(obs, actions, smoothing, cfg.limits.j)
+    if repairs.smoothing:
+        actions = smoothed(obs, actions, repairs.smoothing, cfg.limits.j)
     scene = scene_from_observation(obs)
+    if repairs.snap_to_goal:
+        pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs.retime)
+        if pick.feasible:
+            return pick
+    return _pick(scene, actions, cfg, repairs.retime)
+
+
+def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, retime: bool) -> Choice:
+    """The best of ``actions`` and of their retimed (or slowed-down) copies, and its feasibility."""
     measured = _measure(scene, actions, cfg)
-    slow = measured.violation > 0.0
-    if slow.any():  # score the repaired versions too, then rank all together
-        factor = np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0)
-        repaired = stretched(actions[slow], factor)
-        actions = np.concatenate([actions, repaired])
-        extra = _measure(scene, repaired, cfg)
+    if retime:
+        copies = retimed(actions, measured.peak_ratio)
+    else:
+        slow = measured.violation > 0.0
+        copies = retimed(actions[slow], np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0))
+    if len(copies):  # score the copies too, then rank all together
+        extra = _measure(scene, copies, cfg)
+        actions = np.concatenate([actions, copies])
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best = _ranked(measured).best
     collides = measured.collision[best] > 0.0 and not _starts_inside(scene, cfg)

@@ -41,6 +41,8 @@ class EvaluateConfig:
     precision: str = "int8"
     smoothing: float | None = None  # primer: the smoothing repair's weight (None: the planner's default)
     keep_when_infeasible: bool = True  # primer: keep the committed plan when no candidate is feasible
+    retime: bool = True  # primer: also offer each candidate retimed to its limits
+    snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -55,7 +57,14 @@ class EvaluateConfig:
 def make_planner(cfg: EvaluateConfig) -> Planner:
     """The planner named by ``cfg.planner``; raises ``ValueError``/``FileNotFoundError``."""
     return build_planner(
-        cfg.planner, cfg.num_trajs, cfg.checkpoint, cfg.precision, cfg.smoothing, cfg.keep_when_infeasible
+        cfg.planner,
+        cfg.num_trajs,
+        cfg.checkpoint,
+        cfg.precision,
+        cfg.smoothing,
+        cfg.keep_when_infeasible,
+        cfg.retime,
+        cfg.snap_to_goal,
     )
 
 
@@ -66,11 +75,13 @@ def build_planner(
     precision: str = "int8",
     smoothing: float | None = None,
     keep_when_infeasible: bool = True,
+    retime: bool = True,
+    snap_to_goal: bool = True,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
-    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible`` as in
-    :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
-    ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
+    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime`` and
+    ``snap_to_goal`` as in :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` /
+    ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     if name == "primer":
@@ -83,6 +94,8 @@ def build_planner(
             precision=precision,
             smoothing=smoothing,
             keep_when_infeasible=keep_when_infeasible,
+            retime=retime,
+            snap_to_goal=snap_to_goal,
         )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner

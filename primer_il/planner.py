@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from experts.config import ExpertConfig
-from experts.selection import select_checked
+from experts.selection import Repairs, select_checked
 from primer_il.inference import InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
 
@@ -23,7 +23,7 @@ class StudentPlanner:
 
     ``propose(observations)`` returns the K candidates of each observation (one batched forward);
     ``actions(env, obs, infos)`` picks each due drone's trajectory with
-    :func:`experts.selection.select_checked` (a candidate, or a slowed-down candidate) and reports
+    :func:`experts.selection.select_checked` (a candidate, or a repaired candidate) and reports
     its compute time to the env: the batched forward's time divided among the drones in the batch,
     plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
     candidate collides with a predicted obstacle or drone, or exceeds a limit, gets no action: it
@@ -40,7 +40,12 @@ class StudentPlanner:
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
     construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing`` is the weight
     of the jerk repair applied to the candidates before the selection (:mod:`experts.smoothing`;
-    ``0`` leaves them as the network made them).
+    ``0`` leaves them as the network made them). ``retime`` and ``snap_to_goal`` (both on by
+    default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
+    offered retimed to its limits, and the candidates' end points are moved onto the goal. Measured
+    with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
+    travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
+    (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.
     """
 
     def __init__(
@@ -50,12 +55,12 @@ class StudentPlanner:
         precision: Precision = "int8",
         smoothing: float = SMOOTHING,
         keep_when_infeasible: bool = True,
+        retime: bool = True,
+        snap_to_goal: bool = True,
     ) -> None:
-        if not (np.isfinite(smoothing) and smoothing >= 0):
-            raise ValueError(f"smoothing must be a finite number >= 0, got {smoothing}")
         self.network = InferencePolicy(policy, precision)
         self.selection_config = selection_config
-        self.smoothing = float(smoothing)
+        self.repairs = Repairs(float(smoothing), bool(retime), bool(snap_to_goal))
         self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
 
@@ -70,7 +75,7 @@ class StudentPlanner:
 
     def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray | None:
         """The action to fly from ``candidates``, or ``None`` to keep the committed plan."""
-        pick = select_checked(obs, candidates, self.selection_config, self.smoothing)
+        pick = select_checked(obs, candidates, self.selection_config, self.repairs)
         return pick.action if pick.feasible or not self.keep_when_infeasible else None
 
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:

@@ -4,7 +4,18 @@ import pytest
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from experts.selection import PENALTY, evaluate, select, stretched
+from experts.scene import scene_from_observation
+from experts.selection import (
+    PENALTY,
+    SNAP_RAMP,
+    Repairs,
+    evaluate,
+    retimed,
+    select,
+    select_checked,
+    snapped_to_goal,
+)
+from primer_env.core.trajectory import POS_SCALE
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=2)
 
@@ -58,9 +69,55 @@ def test_bad_actions(scene):
 
 def test_a_too_fast_candidate_is_offered_slowed_down(scene):
     obs, label = scene
-    fast = stretched(label.actions[:1], np.array([0.6]))  # 40 % less time: over the limits
+    fast = retimed(label.actions[:1], np.array([0.6]))  # 40 % less time: over the limits
     assert evaluate(obs, fast, CFG).violation[0] > 0
     chosen = select(obs, fast, CFG)
     assert chosen[21] > fast[0, 21]  # more time than proposed
     assert evaluate(obs, chosen[None], CFG).violation[0] < evaluate(obs, fast, CFG).violation[0]
     np.testing.assert_array_equal(chosen[:21], fast[0, :21])
+
+
+def test_snapping_moves_the_end_point_onto_the_goal_along_a_ramp(scene):
+    obs, label = scene
+    sc = scene_from_observation(obs)
+    short = label.actions[:1].copy()
+    short[:, :15] *= 0.8  # every free point pulled toward the start: the end misses the goal
+    snapped = snapped_to_goal(sc, short)
+    free = short[0, :15].reshape(5, 3) * POS_SCALE
+    moved = snapped[0, :15].reshape(5, 3) * POS_SCALE
+    np.testing.assert_allclose(moved[-1], sc.goal, atol=1e-9)
+    miss = sc.goal - free[-1]
+    np.testing.assert_allclose(moved - free, SNAP_RAMP[:, None] * miss[None], atol=1e-9)
+    np.testing.assert_array_equal(snapped[0, 15:], short[0, 15:])  # yaw and time untouched
+    # The expert's own solutions end on the goal, within a couple of centimetres (the final term
+    # is a cost, not a constraint): snapping moves them by no more than that.
+    expert_miss = np.linalg.norm(label.actions[:, 12:15] * POS_SCALE - sc.goal, axis=1).max()
+    assert expert_miss < 0.02
+    change = np.abs(snapped_to_goal(sc, label.actions) - label.actions).max() * POS_SCALE
+    assert change <= expert_miss + 1e-9
+
+
+def test_retiming_speeds_up_a_slow_candidate_to_its_limits(scene):
+    obs, label = scene
+    slow = retimed(label.actions[:1], np.array([1.5]))  # half as slow again: below every limit
+    ratio = evaluate(obs, slow, CFG).peak_ratio[0]
+    assert ratio < 0.9
+    np.testing.assert_array_equal(select(obs, slow, CFG), slow[0])  # not offered faster
+    fast = select_checked(obs, slow, CFG, Repairs(retime=True))
+    assert fast.feasible and fast.action[21] < slow[0, 21]
+    assert evaluate(obs, fast.action[None], CFG).peak_ratio[0] > ratio
+
+
+def test_snapped_candidates_fall_back_to_the_originals_when_none_is_feasible():
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs, _ = env.reset(seed=0)
+    obs = {k: np.array(v, copy=True) for k, v in obs["drone_0"].items()}
+    goal = scene_from_observation(obs).goal
+    obs["obstacles"][0, :30] = np.tile(goal / POS_SCALE, 10)  # an obstacle parked on the goal
+    half = np.zeros((1, 22))  # a straight line half way to the goal, in the longest time
+    half[0, :15] = (SNAP_RAMP[:, None] * goal[None] / 2.0 / POS_SCALE).ravel()
+    half[0, 21] = 1.0
+    assert evaluate(obs, snapped_to_goal(scene_from_observation(obs), half), CFG).collision[0] > 0
+    pick = select_checked(obs, half, CFG, Repairs(snap_to_goal=True))
+    assert pick.feasible
+    np.testing.assert_array_equal(pick.action, half[0])

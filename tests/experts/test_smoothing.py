@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import primer_env
-from experts.selection import evaluate, select
+from experts.selection import Repairs, evaluate, select
 from experts.smoothing import smoothed
 from primer_env.core.trajectory import ACC_SCALE, POS_SCALE, VEL_SCALE, FlatState, Trajectory
 
@@ -71,7 +71,7 @@ def test_the_smoothed_points_minimize_the_stated_objective():
 
 def test_select_with_smoothing_picks_a_feasible_candidate():
     o, actions = _obs_and_noisy_candidates()
-    chosen = select(o, actions, smoothing=30.0)
+    chosen = select(o, actions, repairs=Repairs(smoothing=30.0))
     assert evaluate(o, chosen[None]).violation[0] == pytest.approx(0.0, abs=1e-9)
 
 

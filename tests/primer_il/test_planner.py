@@ -48,8 +48,11 @@ def test_select_checked_tells_feasible_from_infeasible(scene):
 @pytest.mark.parametrize("keep", [True, False])
 def test_the_planner_keeps_its_plan_only_when_asked(scene, policy, keep):
     obs, label, into = scene
-    # smoothing=0: the jerk repair would pull these short candidates away from the obstacle.
-    planner = StudentPlanner(policy, CFG, smoothing=0.0, keep_when_infeasible=keep)
+    # smoothing=0: the jerk repair would pull these short candidates away from the obstacle; no
+    # retiming or snapping either, so that a feasible candidate is flown exactly as proposed.
+    planner = StudentPlanner(
+        policy, CFG, smoothing=0.0, keep_when_infeasible=keep, retime=False, snap_to_goal=False
+    )
     chosen = planner.choose(obs["drone_0"], into)
     assert (chosen is None) == keep
     # A feasible candidate is flown either way.
