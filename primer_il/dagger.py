@@ -72,6 +72,14 @@ class DaggerConfig:
             so new data is taken in at the full rate and a resumed run follows the same schedule).
         lr_min: the cosine schedule's final learning rate, in (0, lr].
         alpha: weight of the yaw term of the loss (the paper's 70).
+        pos_weight: weight of the position term (1: the paper's loss). With alpha applied, position
+            gets 1/alpha of yaw's weight, though both are scaled alike (the original code, which
+            never applied alpha, weighed them the same). The default config sets 200. On
+            ``runs/mix4``'s 6,493 samples (90 % to train, 40 epochs from scratch, the other 10 %
+            held out; medians per control point), weights 1 / 10 / 30 / 70 / 200 / 500 / 1500 gave
+            position errors of 0.55 / 0.42 / 0.35 / 0.28 / 0.24 / 0.22 / 0.21 m, yaw errors of
+            0.141 / 0.140 / 0.133 / 0.129 / 0.121 / 0.127 / 0.140 rad and time errors of
+            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s: 200 is the best of yaw and time.
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).
@@ -91,6 +99,7 @@ class DaggerConfig:
     lr_min: float = 1e-5
     weight_decay: float = 0.0
     alpha: float = 70.0
+    pos_weight: float = 1.0
     mirror_prob: float = 0.5
     eval_episodes: int = 20
     eval_seed: int = 1_000_000_000
@@ -118,8 +127,10 @@ class DaggerConfig:
             raise ValueError(f"dagger.weight_decay must be a finite number >= 0, got {self.weight_decay}")
         if not 0.0 <= self.mirror_prob <= 1.0:
             raise ValueError(f"dagger.mirror_prob must be in [0, 1], got {self.mirror_prob}")
-        if not (np.isfinite(self.alpha) and self.alpha >= 0):
-            raise ValueError(f"dagger.alpha must be a finite number >= 0, got {self.alpha}")
+        for name in ("alpha", "pos_weight"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"dagger.{name} must be a finite number >= 0, got {val}")
 
     def lr_at(self, progress: float) -> float:
         """The learning rate after a fraction ``progress`` in [0, 1] of a round's training."""
@@ -296,7 +307,7 @@ class DaggerRun:
 
         losses = fit(
             self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, train_rng, log_batch,
-            d.mirror_prob, d.lr_at,
+            d.mirror_prob, d.lr_at, d.pos_weight,
         )  # fmt: skip
         trained = time.perf_counter()
         summary: dict[str, float] = {}

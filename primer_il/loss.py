@@ -4,12 +4,16 @@ For each sample, the student proposes K trajectories and the expert gives up to 
 (``mask``). The valid expert trajectories are matched one-to-one to student candidates by the
 Hungarian algorithm on the position error; on the matched pairs
 
-    loss = L_pos + alpha * L_yaw + L_time
+    loss = pos_weight * L_pos + alpha * L_yaw + L_time
 
 where each term is the mean squared error of that part of the 22-number action (position
 ``[0:15]``, yaw ``[15:21]``, time ``[21]``), averaged over matched pairs. Yaw entries are scaled by
 10 pi and so are small: ``alpha`` (70, as the paper describes, and applied here) restores their
-weight. Unmatched candidates get no gradient; samples with no valid expert solution are masked out.
+weight. ``pos_weight = 1`` is the paper's loss. Positions are scaled by 25 m and are just as small,
+and the original code, which never applied alpha, weighed the two alike; with alpha applied and
+``pos_weight = 1`` position gets 1/70 of yaw's weight (the default training run sets
+``dagger.pos_weight`` to 200, measured: see :class:`primer_il.dagger.DaggerSettings`). Unmatched candidates
+get no gradient; samples with no valid expert solution are masked out.
 """
 
 from __future__ import annotations
@@ -52,7 +56,11 @@ def match(pred: torch.Tensor, expert: torch.Tensor, mask: torch.Tensor) -> tuple
 
 
 def hungarian_loss(
-    pred: torch.Tensor, expert: torch.Tensor, mask: torch.Tensor, alpha: float = 70.0
+    pred: torch.Tensor,
+    expert: torch.Tensor,
+    mask: torch.Tensor,
+    alpha: float = 70.0,
+    pos_weight: float = 1.0,
 ) -> LossTerms:
     """The loss of the module docstring.
 
@@ -61,9 +69,12 @@ def hungarian_loss(
         expert: expert solutions ``(B, J, 22)`` (padding rows arbitrary), ``J <= K``.
         mask: ``(B, J)``, 1 for a valid expert solution.
         alpha: weight of the yaw term (>= 0).
+        pos_weight: weight of the position term (>= 0).
     """
     if alpha < 0:
         raise ValueError(f"alpha must be >= 0, got {alpha}")
+    if pos_weight < 0:
+        raise ValueError(f"pos_weight must be >= 0, got {pos_weight}")
     if pred.ndim != 3 or expert.ndim != 3 or pred.shape[-1] != expert.shape[-1]:
         raise ValueError(
             f"pred and expert must be (B, K, 22) and (B, J, 22), got {pred.shape}, {expert.shape}"
@@ -80,4 +91,4 @@ def hungarian_loss(
     pos = (diff[:, POS] ** 2).mean()
     yaw = (diff[:, YAW] ** 2).mean()
     time = (diff[:, TIME] ** 2).mean()
-    return LossTerms(pos + alpha * yaw + time, pos, yaw, time, len(cols))
+    return LossTerms(pos_weight * pos + alpha * yaw + time, pos, yaw, time, len(cols))

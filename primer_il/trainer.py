@@ -30,12 +30,14 @@ def fit(
     log: Callable[[dict[str, float]], None] | None = None,
     mirror_prob: float = 0.0,
     lr_at: Callable[[float], float] | None = None,
+    pos_weight: float = 1.0,
 ) -> dict[str, float]:
     """``epochs`` passes over ``data`` (from :func:`labeled_tensors`) in shuffled mini-batches.
 
     With ``mirror_prob > 0`` each sample of a batch is reflected (:mod:`primer_il.augment`) with
     that probability.
 
+    ``alpha`` and ``pos_weight`` weigh the yaw and position terms (:func:`primer_il.loss.hungarian_loss`).
     ``lr_at(progress)`` (if given) sets the learning rate before each step from the fraction of
     this call's steps already taken. ``log`` receives the batch's loss terms after every optimizer
     step. Returns the mean loss terms of the last epoch.
@@ -56,7 +58,7 @@ def fit(
             if mirror_prob > 0.0:
                 batch = mirror(batch, torch.from_numpy(rng.random(len(idx)) < mirror_prob))
             pred = policy({k: batch[k] for k in OBS_KEYS})
-            terms = hungarian_loss(pred, batch["expert_actions"], batch["expert_mask"], alpha)
+            terms = hungarian_loss(pred, batch["expert_actions"], batch["expert_mask"], alpha, pos_weight)
             if lr_at is not None:
                 for group in optimizer.param_groups:
                     group["lr"] = lr_at(step / total_steps)

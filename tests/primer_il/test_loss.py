@@ -48,6 +48,19 @@ def test_alpha_scales_the_yaw_term_only():
     assert scaled.pos.item() == pytest.approx(base.pos.item())
 
 
+def test_pos_weight_scales_the_position_term_only():
+    expert = _expert()
+    pred = expert.clone()
+    pred[..., 15:21] += 0.1
+    pred[..., 0] += 0.2
+    mask = torch.ones(4, 6)
+    base = hungarian_loss(pred, expert, mask)
+    heavy = hungarian_loss(pred, expert, mask, pos_weight=70.0)
+    assert base.pos.item() > 0
+    assert heavy.total.item() - base.total.item() == pytest.approx(69.0 * base.pos.item(), rel=1e-5)
+    assert heavy.yaw.item() == pytest.approx(base.yaw.item())
+
+
 def test_masked_labels_do_not_count():
     expert = _expert(batch=3)
     pred = expert + 0.1
@@ -73,5 +86,7 @@ def test_fewer_expert_solutions_than_candidates():
 def test_bad_arguments():
     with pytest.raises(ValueError, match="alpha"):
         hungarian_loss(_expert(), _expert(), torch.ones(4, 6), alpha=-1.0)
+    with pytest.raises(ValueError, match="pos_weight"):
+        hungarian_loss(_expert(), _expert(), torch.ones(4, 6), pos_weight=-1.0)
     with pytest.raises(ValueError, match="more expert solutions"):
         hungarian_loss(_expert(k=2), _expert(k=3), torch.ones(4, 3))

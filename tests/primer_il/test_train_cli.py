@@ -63,6 +63,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("dagger.rounds=-1", "dagger.rounds"),
         ("dagger.rounds=abc", "dagger.rounds"),
         ("dagger.alpha=-1", "dagger.alpha"),
+        ("dagger.pos_weight=-1", "dagger.pos_weight"),
         ("policy.num_candidates=0", "policy.num_candidates"),
         ("executor=threads", "executor"),
         ("env.sim_dt=-0.01", "sim_dt"),
