@@ -74,12 +74,14 @@ class DaggerConfig:
         alpha: weight of the yaw term of the loss (the paper's 70).
         pos_weight: weight of the position term (1: the paper's loss). With alpha applied, position
             gets 1/alpha of yaw's weight, though both are scaled alike (the original code, which
-            never applied alpha, weighed them the same). The default config sets 200. On
-            ``runs/mix4``'s 6,493 samples (90 % to train, 40 epochs from scratch, the other 10 %
-            held out; medians per control point), weights 1 / 10 / 30 / 70 / 200 / 500 / 1500 gave
-            position errors of 0.55 / 0.42 / 0.35 / 0.28 / 0.24 / 0.22 / 0.21 m, yaw errors of
+            never applied alpha, weighed them the same). On ``runs/mix4``'s 6,493 samples (90 % to
+            train, 40 epochs from scratch, the other 10 % held out; medians per control point),
+            weights 1 / 10 / 30 / 70 / 200 / 500 / 1500 gave position errors of
+            0.55 / 0.42 / 0.35 / 0.28 / 0.24 / 0.22 / 0.21 m, yaw errors of
             0.141 / 0.140 / 0.133 / 0.129 / 0.121 / 0.127 / 0.140 rad and time errors of
-            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s: 200 is the best of yaw and time.
+            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s. A default run with 200
+            (``runs/mix5``) flew no better than one with 1 (``runs/mix4``) within the closed
+            loop's noise (docs/training/README.md), so the default stays the paper's.
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).

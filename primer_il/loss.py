@@ -11,8 +11,8 @@ where each term is the mean squared error of that part of the 22-number action (
 10 pi and so are small: ``alpha`` (70, as the paper describes, and applied here) restores their
 weight. ``pos_weight = 1`` is the paper's loss. Positions are scaled by 25 m and are just as small,
 and the original code, which never applied alpha, weighed the two alike; with alpha applied and
-``pos_weight = 1`` position gets 1/70 of yaw's weight (the default training run sets
-``dagger.pos_weight`` to 200, measured: see :class:`primer_il.dagger.DaggerSettings`). Unmatched candidates
+``pos_weight = 1`` position gets 1/70 of yaw's weight (``dagger.pos_weight`` raises it; its
+measured effect is in :class:`primer_il.dagger.DaggerConfig`). Unmatched candidates
 get no gradient; samples with no valid expert solution are masked out.
 """
 

@@ -11,7 +11,7 @@ lr: 1.0e-3
 lr_schedule: cosine    # each round decays 1e-3 -> 1e-5 (fits the aggregated data better than constant)
 lr_min: 1.0e-5
 alpha: 70.0             # yaw weight of the loss (applied)
-pos_weight: 200.0       # position weight of the loss (1: the paper's; see primer_il/dagger.py)
+pos_weight: 1.0         # position weight of the loss (the paper's loss; 200 fits better, see primer_il/dagger.py)
 mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
 eval_episodes: 10
 eval_seed: 1000000000   # held-out seeds start here
