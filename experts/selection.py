@@ -27,17 +27,19 @@ slower trajectory instead of the choice of a worse path. Three further repairs a
 
 - ``smoothing``: the candidates are replaced by their jerk-regularized versions first
   (:mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them.
-- ``retime``: every candidate is also offered retimed to its limits, its total time multiplied by
-  its peak ratio exactly: sped up when it stays below every limit, slowed down when it exceeds one
-  (this replaces the margin-stretched copies). The expert's solutions sit on their limits (its
+- ``retime``: every candidate is also offered retimed toward its limits, its total time multiplied
+  by its peak ratio (within [T_MIN, T_MAX]): sped up when it stays below every limit, slowed down
+  when it exceeds one (this replaces the margin-stretched copies). Like the stretch it is first
+  order (the start state is held), so a retimed copy can still exceed a limit by a little; it is
+  then scored, and penalized, like any candidate. The expert's solutions sit on their limits (its
   total time is a decision variable); a student's copy of one rarely does.
 - ``snap_to_goal`` (:func:`snapped_to_goal`): the candidates' end points are moved onto the goal,
   the change spread over the free control points. The expert's solutions end on the goal (clipped
   to the planning radius; the final-position weight is 100); the student's end points miss it by
   decimetres to metres, and as the final term then dominates the score, the pick went to the
-  candidate whose end was closest instead of the best trajectory. When no snapped candidate is
-  feasible (a far goal from rest can lie beyond the longest trajectory's reach), the originals
-  are ranked instead.
+  candidate whose end was closest instead of the best trajectory. When the best-ranked snapped
+  candidate is not feasible (a far goal from rest can lie beyond the longest trajectory's reach),
+  the originals are ranked instead.
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.

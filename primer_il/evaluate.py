@@ -7,7 +7,9 @@
 ``planner`` is ``primer`` (the student in ``checkpoint``, by default the shipped policy
 :data:`primer_il.checkpoint.PRETRAINED`), ``parm`` or ``parm_star`` (the experts of
 ``configs/expert/``, with ``num_trajs`` solutions per replan); ``smoothing=0`` turns off the
-student's smoothing repair (:mod:`experts.smoothing`). Seeds are ``seed .. seed+episodes-1``
+student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
+its other two (:mod:`experts.selection`), ``keep_when_infeasible=false`` flies the best candidate
+even when it is not feasible. Seeds are ``seed .. seed+episodes-1``
 (the default ``seed`` is the training runs' first held-out seed). ``scenario``, ``num_drones``
 and ``num_obstacles`` set those env fields; any other env field is ``env.<field>=...``.
 """

@@ -121,3 +121,14 @@ def test_snapped_candidates_fall_back_to_the_originals_when_none_is_feasible():
     pick = select_checked(obs, half, CFG, Repairs(snap_to_goal=True))
     assert pick.feasible
     np.testing.assert_array_equal(pick.action, half[0])
+
+
+def test_a_feasible_snapped_candidate_is_the_one_flown(scene):
+    obs, label = scene
+    sc = scene_from_observation(obs)
+    short = label.actions[:1].copy()
+    short[:, :15] *= 0.95  # ends 5 % short of the goal
+    assert np.linalg.norm(short[0, 12:15] * POS_SCALE - sc.goal) > 0.1
+    pick = select_checked(obs, short, CFG, Repairs(snap_to_goal=True))
+    assert pick.feasible
+    np.testing.assert_allclose(pick.action[12:15] * POS_SCALE, sc.goal, atol=1e-9)

@@ -59,6 +59,7 @@ def test_pos_weight_scales_the_position_term_only():
     assert base.pos.item() > 0
     assert heavy.total.item() - base.total.item() == pytest.approx(69.0 * base.pos.item(), rel=1e-5)
     assert heavy.yaw.item() == pytest.approx(base.yaw.item())
+    assert heavy.time.item() == pytest.approx(base.time.item())
 
 
 def test_masked_labels_do_not_count():

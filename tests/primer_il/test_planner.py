@@ -8,8 +8,9 @@ import torch
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
-from experts.selection import evaluate, select_checked
-from primer_il.planner import StudentPlanner
+from experts.selection import Repairs, evaluate, select_checked
+from primer_il.evaluate import EvaluateConfig, make_planner
+from primer_il.planner import SMOOTHING, StudentPlanner
 from primer_il.policy import StudentPolicy
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=1)
@@ -80,3 +81,9 @@ def test_a_drone_already_inside_an_inflated_box_flies_the_way_out(scene, policy)
     assert select_checked(inside, label.actions, CFG).feasible  # the collision is unavoidable
     planner = StudentPlanner(policy, CFG, smoothing=0.0)
     assert planner.choose(inside, label.actions) is not None
+
+
+def test_the_repairs_reach_the_planner_from_evaluate():
+    assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True)
+    off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0))
+    assert off.repairs == Repairs(0.0, False, False)
