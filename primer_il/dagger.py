@@ -79,9 +79,12 @@ class DaggerConfig:
             weights 1 / 10 / 30 / 70 / 200 / 500 / 1500 gave position errors of
             0.55 / 0.42 / 0.35 / 0.28 / 0.24 / 0.22 / 0.21 m, yaw errors of
             0.141 / 0.140 / 0.133 / 0.129 / 0.121 / 0.127 / 0.140 rad and time errors of
-            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s. A default run with 200
-            (``runs/mix5``) flew no better than one with 1 (``runs/mix4``) within the closed
-            loop's noise (docs/training/README.md), so the default stays the paper's.
+            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s. In closed loop, a run with 200
+            and 10 validation episodes per round (``runs/mix5``) was no better than one with 1
+            (``runs/mix4``), but its ``policy.pt`` was picked by 10 noisy episodes; with 50
+            (``runs/mix6``) it flew better than the earlier shipped policy on unseen seeds, so
+            ``configs/dagger/default.yaml`` sets 200 since 2026-12-15 (docs/training/README.md).
+            The dataclass default stays the paper's loss.
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).

@@ -1,5 +1,5 @@
-# The default run, sized for a 2-core laptop (under 45 minutes: 29 min for runs/mix2, trained with
-# this config before the selection's limit test and keep rule of 2026-12-14, so not bit-identical now).
+# The default run, sized for a 2-core laptop (under 45 minutes: see docs/training/README.md for the
+# measured times; the shipped policy is runs/mix6's, trained with this config on one core).
 rounds: 12
 episodes_per_round: 12  # over 8 parallel envs, 2 per variant of mix=paper (the default mix)
 parallel_envs: 8
@@ -11,7 +11,7 @@ lr: 1.0e-3
 lr_schedule: cosine    # each round decays 1e-3 -> 1e-5 (fits the aggregated data better than constant)
 lr_min: 1.0e-5
 alpha: 70.0             # yaw weight of the loss (applied)
-pos_weight: 1.0         # position weight of the loss (the paper's loss; 200 fits better, see primer_il/dagger.py)
+pos_weight: 200.0       # position weight of the loss (1 is the paper's; 200 fits and flies better: primer_il/dagger.py)
 mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
-eval_episodes: 10
+eval_episodes: 50       # held-out validation episodes per round (about 5 s each round); they pick policy.pt
 eval_seed: 1000000000   # held-out seeds start here
