@@ -83,8 +83,9 @@ class DaggerConfig:
             and 10 validation episodes per round (``runs/mix5``) was no better than one with 1
             (``runs/mix4``), but its ``policy.pt`` was picked by 10 noisy episodes; with 50
             (``runs/mix6``) it flew better than the earlier shipped policy on unseen seeds, so
-            ``configs/dagger/default.yaml`` sets 200 since 2026-12-15 (docs/training/README.md).
-            The dataclass default stays the paper's loss.
+            ``configs/dagger/default.yaml`` sets 200 since 2026-12-15; a second such run
+            (``runs/mix7``) was faster but less safe, so the gain is within the spread between
+            runs (docs/training/README.md). The dataclass default stays the paper's loss.
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).

@@ -11,7 +11,7 @@ lr: 1.0e-3
 lr_schedule: cosine    # each round decays 1e-3 -> 1e-5 (fits the aggregated data better than constant)
 lr_min: 1.0e-5
 alpha: 70.0             # yaw weight of the loss (applied)
-pos_weight: 200.0       # position weight of the loss (1 is the paper's; 200 fits and flies better: primer_il/dagger.py)
+pos_weight: 200.0       # position weight of the loss (1 is the paper's; 200 fits better, flight gain within run spread: primer_il/dagger.py)
 mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
 eval_episodes: 50       # held-out validation episodes per round (about 5 s each round); they pick policy.pt
 eval_seed: 1000000000   # held-out seeds start here
