@@ -47,6 +47,10 @@ class EnvConfig:
         perception: ``"tracking"`` or ``"oracle"``; detection_noise: detection sigma;
         detection_rate: camera frames per second used for detections (a divisor of 1 / sim_dt);
         share_obstacles: share tracks between drones; share_period: seconds between shares.
+        track_growth: m/s by which each half edge of a tracked obstacle's box grows in the
+            observation with the age of its track (the time since the detection its prediction
+            rests on): the uncertainty of an obstacle the camera has lost. ``0`` (the default)
+            reports the true box; the encoding clips edges at ``BOX_SCALE`` (3 m).
         loc_error_sigma: drift rate of the localization error (m / sqrt(s));
         loc_error_bound: per-axis bound of that error (0 disables it).
         fov_x_deg / fov_y_deg / fov_depth: the camera frustum.
@@ -85,6 +89,7 @@ class EnvConfig:
     detection_rate: float = 20.0
     share_obstacles: bool = True
     share_period: float = 0.5
+    track_growth: float = 0.0
     loc_error_sigma: float = 0.02
     loc_error_bound: float = 0.05
     fov_x_deg: float = 76.0
@@ -127,6 +132,7 @@ class EnvConfig:
         _non_negative(
             self,
             "share_period",
+            "track_growth",
             "compute_latency",
             "lookahead_min",
             "delta_max",

@@ -406,6 +406,19 @@ class Swarm:
             self._agents_stack = PlanStack(plans)
         return self._agents_stack
 
+    def _observed_sizes(self, known: NDArray[np.bool_]) -> FloatArray:
+        """Box edges of every slot entry ``(n, m + n, 3)``: the true ones, the obstacles' grown by
+        ``2 * track_growth * age``, ``age`` being the time since the detection the drone's
+        prediction rests on (:meth:`Perception.age`; fresh tracks are what the experts' margin
+        covers)."""
+        growth, m = self.cfg.track_growth, self.obstacles.num
+        if not growth or not m:
+            return self._slot_sizes
+        age = self.perception.age(self.t)
+        sizes = self._slot_sizes.copy()
+        sizes[:, :m] += 2.0 * growth * np.where(known, age, 0.0)[..., None]
+        return sizes
+
     def observe_all(self, max_obstacles: int, max_agents: int) -> dict[str, FloatArray]:
         """Every drone's observation, stacked: each entry has a leading axis of ``n``."""
         n, m = self.n, self.obstacles.num
@@ -439,7 +452,7 @@ class Swarm:
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(
-            fit_ctrl(samples), valid, self._slot_sizes, p, rot, groups
+            fit_ctrl(samples), valid, self._observed_sizes(valid[:, :m]), p, rot, groups
         )
         own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due, rot)
         return {

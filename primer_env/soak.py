@@ -89,6 +89,7 @@ def settings_for(seed: int) -> dict[str, Any]:
         "share_obstacles": bool(rng.random() < 0.8),
         "terminate_on_collision": bool(rng.random() < 0.5),
         "backoff_steps": int(rng.integers(0, 4)),
+        "track_growth": 0.5 if rng.random() < 0.25 else 0.0,
     }
     if rng.random() < 0.25:  # spare slots exercise the padding
         kwargs["max_obstacles"] = max(4, obstacles) + int(rng.integers(1, 3))

@@ -191,6 +191,14 @@ class Perception:
                 self.shared_coeffs[drone, o, : len(fit.coeffs)] = fit.coeffs
                 self.shared_t_last[drone, o] = fit.t_last
 
+    def age(self, t_now: float) -> FloatArray:
+        """``(nd, no)``: seconds from the detection each drone's prediction of each obstacle rests
+        on (its own or a teammate's, whichever :meth:`predict_all` uses) to ``t_now``; ``inf``
+        where the drone never heard of the obstacle, ``0`` in oracle mode."""
+        if self.oracle:
+            return np.zeros(self.t_last.shape)
+        return t_now - np.maximum(self.t_last, self.shared_t_last)
+
     def predict_all(
         self, t_now: float, times: ArrayLike, frame_offset: ArrayLike
     ) -> tuple[NDArray[np.bool_], FloatArray]:

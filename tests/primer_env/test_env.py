@@ -15,6 +15,7 @@ from pettingzoo.test import api_test, parallel_api_test, render_test
 
 import primer_env
 from primer_env.core.deconfliction import PlanStatus
+from primer_env.core.trajectory import BOX_SCALE
 from primer_env.env import INFO_KEYS
 
 SCENARIOS = [
@@ -191,6 +192,7 @@ def test_rgb_render_shows_a_frame() -> None:
         ({"max_obstacles": 1, "num_obstacles": 3}, "max_obstacles"),
         ({"latency_mode": "sometimes"}, "latency_mode"),
         ({"delta_max": float("nan")}, "delta_max"),
+        ({"track_growth": -0.1}, "track_growth"),
         ({"perception": "psychic"}, "perception"),
         ({"colour": "red"}, "colour"),
         ({"render_mode": "ascii"}, "render_mode"),
@@ -200,6 +202,35 @@ def test_rgb_render_shows_a_frame() -> None:
 def test_bad_constructor_arguments(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         primer_env.parallel_env(**kwargs)
+
+
+def test_track_growth_grows_the_boxes_of_lost_obstacles_only() -> None:
+    """A narrow camera loses the obstacles now and then: each known obstacle's observed box is the
+    true one grown by 2 x track_growth x the age of its track; nothing else in the observation
+    changes."""
+    growth = 0.5
+    kwargs = {"num_drones": 3, "num_obstacles": 2, "fov_x_deg": 20.0, "fov_y_deg": 20.0, "max_time": 4.0}
+    plain = primer_env.parallel_env(**kwargs)
+    grown = primer_env.parallel_env(**kwargs, track_growth=growth)
+    plain.reset(seed=3)
+    grown.reset(seed=3)
+    oldest = 0.0
+    while plain.agents:
+        obs, obs_grown = plain.step({})[0], grown.step({})[0]
+        swarm = grown.unwrapped.swarm
+        ages = swarm.perception.age(swarm.t)
+        for i, agent in enumerate(plain.agents):
+            a, b = obs[agent], obs_grown[agent]
+            for key in ("obstacles_mask", "agents", "agents_mask", "own"):
+                np.testing.assert_array_equal(a[key], b[key])
+            np.testing.assert_array_equal(a["obstacles"][:, :30], b["obstacles"][:, :30])
+            known = a["obstacles_mask"] > 0
+            grew = (b["obstacles"][known, 30:] - a["obstacles"][known, 30:]) * BOX_SCALE
+            age = ages[i][np.isfinite(ages[i])]
+            np.testing.assert_allclose(np.sort(grew[:, 0]), np.sort(2.0 * growth * age), atol=1e-5)
+            np.testing.assert_allclose(grew, np.repeat(grew[:, :1], 3, axis=1), atol=1e-6)
+            oldest = max(oldest, float(age.max(initial=0.0)))
+    assert oldest > 0.5  # some track did go stale
 
 
 @pytest.mark.parametrize(

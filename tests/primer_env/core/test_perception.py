@@ -211,6 +211,19 @@ def test_obstacle_is_forgotten_after_forget_after():
         assert perc.predict(drone, 6.1, [6.1], np.zeros(3))[0].tolist() == []
 
 
+def test_age_counts_from_the_detection_the_prediction_rests_on():
+    perc = _tracking(num_drones=3, num_obstacles=2)
+    _detect(perc, 0, 1, [0.2, 0.5], [[1.0, 1.0, 1.0]] * 2, 3, 2)
+    _detect(perc, 1, 1, [0.9], [[1.0, 1.0, 1.0]], 3, 2)
+    perc.receive_share(0, perc.share_payload(1))  # drone 1's newer detection
+    perc.receive_share(2, perc.share_payload(0))  # drone 0's own fit: it rests on t = 0.5
+    age = perc.age(1.5)
+    np.testing.assert_allclose(age[:, 1], [0.6, 0.6, 1.0])
+    assert np.all(np.isinf(age[:, 0]))  # never detected by anyone
+    oracle = Perception(3, _obstacles(2), PerceptionConfig(mode="oracle"))
+    np.testing.assert_array_equal(oracle.age(1.5), np.zeros((3, 2)))
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [
