@@ -22,7 +22,7 @@ among the collision-free candidates, or the lowest score overall when none is co
 stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
 the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
 repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path. Three further repairs are options
+slower trajectory instead of the choice of a worse path. Four further repairs are options
 (:class:`Repairs`), for a learned planner's candidates:
 
 - ``smoothing``: the candidates are replaced by their jerk-regularized versions first
@@ -40,6 +40,13 @@ slower trajectory instead of the choice of a worse path. Three further repairs a
   candidate whose end was closest instead of the best trajectory. When the best-ranked snapped
   candidate is not feasible (a far goal from rest can lie beyond the longest trajectory's reach),
   the originals are ranked instead.
+- ``shrink`` (:func:`retimed` with ``shrink``): a stretched or retimed copy that would need more
+  than T_MAX is flown in T_MAX, its free position points drawn toward the start by the factor T_MAX
+  could not take (v, a and j then fall by that factor at least, exactly so from rest). Without it,
+  from rest far from the goal a student's copy that is a few percent over its limit stays over it,
+  no candidate is feasible, and the drone hovers (the shipped policy on the single trefoil: 60 %
+  of the first second's picks, a 0.4 s late start). Off by default: it flies the drone faster,
+  and without the env's ``track_growth`` that cost collisions (docs/training/README.md).
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.
@@ -206,10 +213,15 @@ STRETCH_MARGIN = 1.05
 SNAP_RAMP = np.arange(1, 6) / 5.0
 
 
-def retimed(actions: FloatArray, factor: FloatArray) -> FloatArray:
-    """``actions`` with their total time multiplied by ``factor`` (kept within [T_MIN, T_MAX])."""
+def retimed(actions: FloatArray, factor: FloatArray, shrink: bool = False) -> FloatArray:
+    """``actions`` with their total time multiplied by ``factor`` (kept within [T_MIN, T_MAX]);
+    with ``shrink``, where that would exceed T_MAX, the free position points (frame f, the start
+    at the origin) are scaled by the part of ``factor`` that T_MAX cannot take."""
     out = np.array(actions, dtype=float)
-    out[:, 21] = action_from_duration(np.clip(duration_from_action(out[:, 21]) * factor, T_MIN, T_MAX))
+    wanted = duration_from_action(out[:, 21]) * factor
+    if shrink:
+        out[:, :15] *= np.minimum(T_MAX / wanted, 1.0)[:, None]
+    out[:, 21] = action_from_duration(np.clip(wanted, T_MIN, T_MAX))
     return out
 
 
@@ -238,11 +250,13 @@ class Choice(NamedTuple):
 class Repairs:
     """The optional repairs of a learned planner's candidates (see the module docstring): the
     jerk-smoothing weight (``0``: off), retiming to the limits, snapping the end points onto the
-    goal. The default is none of them, which is what an expert's solutions need."""
+    goal, shrinking the copies that T_MAX cannot slow down enough. The default is none of them,
+    which is what an expert's solutions need."""
 
     smoothing: float = 0.0
     retime: bool = False
     snap_to_goal: bool = False
+    shrink: bool = False
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
@@ -269,20 +283,21 @@ def select_checked(
         actions = smoothed(obs, actions, repairs.smoothing, cfg.limits.j)
     scene = scene_from_observation(obs)
     if repairs.snap_to_goal:
-        pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs.retime)
+        pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs)
         if pick.feasible:
             return pick
-    return _pick(scene, actions, cfg, repairs.retime)
+    return _pick(scene, actions, cfg, repairs)
 
 
-def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, retime: bool) -> Choice:
+def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs) -> Choice:
     """The best of ``actions`` and of their retimed (or slowed-down) copies, and its feasibility."""
     measured = _measure(scene, actions, cfg)
-    if retime:
-        copies = retimed(actions, measured.peak_ratio)
+    if repairs.retime:
+        copies = retimed(actions, measured.peak_ratio, repairs.shrink)
     else:
         slow = measured.violation > 0.0
-        copies = retimed(actions[slow], np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0))
+        factor = np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0)
+        copies = retimed(actions[slow], factor, repairs.shrink)
     if len(copies):  # score the copies too, then rank all together
         extra = _measure(scene, copies, cfg)
         actions = np.concatenate([actions, copies])

@@ -8,10 +8,11 @@
 :data:`primer_il.checkpoint.PRETRAINED`), ``parm`` or ``parm_star`` (the experts of
 ``configs/expert/``, with ``num_trajs`` solutions per replan); ``smoothing=0`` turns off the
 student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
-its other two (:mod:`experts.selection`), ``keep_when_infeasible=false`` flies the best candidate
-even when it is not feasible. Seeds are ``seed .. seed+episodes-1``
-(the default ``seed`` is the training runs' first held-out seed). ``scenario``, ``num_drones``
-and ``num_obstacles`` set those env fields; any other env field is ``env.<field>=...``.
+its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third,
+``keep_when_infeasible=false`` flies the best candidate even when it is not feasible. Seeds are
+``seed .. seed+episodes-1`` (the default ``seed`` is the training runs' first held-out seed).
+``scenario``, ``num_drones`` and ``num_obstacles`` set those env fields; any other env field is
+``env.<field>=...``.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ class EvaluateConfig:
     keep_when_infeasible: bool = True  # primer: keep the committed plan when no candidate is feasible
     retime: bool = True  # primer: also offer each candidate retimed to its limits
     snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
+    shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -67,6 +69,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.keep_when_infeasible,
         cfg.retime,
         cfg.snap_to_goal,
+        cfg.shrink,
     )
 
 
@@ -79,10 +82,11 @@ def build_planner(
     keep_when_infeasible: bool = True,
     retime: bool = True,
     snap_to_goal: bool = True,
+    shrink: bool = False,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
-    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime`` and
-    ``snap_to_goal`` as in :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` /
+    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime``,
+    ``snap_to_goal`` and ``shrink`` as in :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` /
     ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
@@ -98,6 +102,7 @@ def build_planner(
             keep_when_infeasible=keep_when_infeasible,
             retime=retime,
             snap_to_goal=snap_to_goal,
+            shrink=shrink,
         )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner

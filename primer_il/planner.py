@@ -42,7 +42,8 @@ class StudentPlanner:
     of the jerk repair applied to the candidates before the selection (:mod:`experts.smoothing`;
     ``0`` leaves them as the network made them). ``retime`` and ``snap_to_goal`` (both on by
     default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
-    offered retimed to its limits, and the candidates' end points are moved onto the goal. Measured
+    offered retimed to its limits, and the candidates' end points are moved onto the goal;
+    ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough. Measured
     with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
     travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
     (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.
@@ -57,10 +58,11 @@ class StudentPlanner:
         keep_when_infeasible: bool = True,
         retime: bool = True,
         snap_to_goal: bool = True,
+        shrink: bool = False,
     ) -> None:
         self.network = InferencePolicy(policy, precision)
         self.selection_config = selection_config
-        self.repairs = Repairs(float(smoothing), bool(retime), bool(snap_to_goal))
+        self.repairs = Repairs(float(smoothing), bool(retime), bool(snap_to_goal), bool(shrink))
         self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
 

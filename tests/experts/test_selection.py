@@ -132,3 +132,21 @@ def test_a_feasible_snapped_candidate_is_the_one_flown(scene):
     pick = select_checked(obs, short, CFG, Repairs(snap_to_goal=True))
     assert pick.feasible
     np.testing.assert_allclose(pick.action[12:15] * POS_SCALE, sc.goal, atol=1e-9)
+
+
+def test_shrinking_makes_a_copy_that_needs_more_than_t_max_feasible():
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs, _ = env.reset(seed=0)  # at rest, 8.5 m from the goal
+    obs = {k: np.array(v, copy=True) for k, v in obs["drone_0"].items()}
+    obs["obstacles"][0, :30] = np.tile(np.array([-20.0, -20.0, 0.0]) / POS_SCALE, 10)  # far away
+    goal = scene_from_observation(obs).goal
+    far = np.zeros((1, 22))  # a straight line 30 % past the goal in the longest time: too fast
+    far[0, :15] = (SNAP_RAMP[:, None] * 1.3 * goal[None] / POS_SCALE).ravel()
+    far[0, 21] = 1.0
+    assert evaluate(obs, far, CFG).violation[0] > 0
+    assert not select_checked(obs, far, CFG, Repairs(retime=True)).feasible
+    pick = select_checked(obs, far, CFG, Repairs(retime=True, shrink=True))
+    assert pick.feasible and pick.action[21] == pytest.approx(1.0)
+    factor = pick.action[:15] @ far[0, :15] / (far[0, :15] @ far[0, :15])
+    assert 0.5 < factor < 1.0
+    np.testing.assert_allclose(pick.action[:15], factor * far[0, :15], atol=1e-12)
