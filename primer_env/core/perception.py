@@ -197,7 +197,13 @@ class Perception:
         where the drone never heard of the obstacle, ``0`` in oracle mode."""
         if self.oracle:
             return np.zeros(self.t_last.shape)
-        return t_now - np.maximum(self.t_last, self.shared_t_last)
+        return t_now - self._resting_on()[1]
+
+    def _resting_on(self) -> tuple[NDArray[np.bool_], FloatArray]:
+        """Per drone and obstacle: whether the prediction uses the teammates' shared fit (it rests
+        on a newer detection than the drone's own), and that detection's time."""
+        use_shared = self.shared_t_last > self.t_last
+        return use_shared, np.where(use_shared, self.shared_t_last, self.t_last)
 
     def predict_all(
         self, t_now: float, times: ArrayLike, frame_offset: ArrayLike
@@ -215,8 +221,7 @@ class Perception:
             pos = self.obstacles.position(times.ravel()).reshape(nd, m, no, 3).transpose(0, 2, 1, 3)
             return np.ones((nd, no), dtype=bool), pos + np.asarray(frame_offset)[:, None, None, :]
         self._refit()
-        use_shared = self.shared_t_last > self.t_last
-        t_last = np.where(use_shared, self.shared_t_last, self.t_last)
+        use_shared, t_last = self._resting_on()
         coeffs = np.where(use_shared[..., None, None], self.shared_coeffs, self.coeffs)
         known = np.isfinite(t_last) & (t_now - t_last <= self.cfg.forget_after)
         safe_last = np.where(known, t_last, 0.0)
