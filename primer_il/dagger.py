@@ -90,6 +90,9 @@ class DaggerConfig:
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).
         eval_seed: first held-out seed (must lie above every training seed).
+        shrink: the selection's ``shrink`` repair (:class:`experts.selection.Repairs`) in the
+            student's rollouts and validation flights, so that a policy meant to fly with it is
+            trained and picked on the states it visits with it (off: the shipped planner's default).
     """
 
     rounds: int = 8
@@ -109,6 +112,7 @@ class DaggerConfig:
     mirror_prob: float = 0.5
     eval_episodes: int = 20
     eval_seed: int = 1_000_000_000
+    shrink: bool = False
 
     def __post_init__(self) -> None:
         for name in ("rounds", "episodes_per_round", "parallel_envs", "beta_rounds", "epochs", "batch_size"):
@@ -117,6 +121,8 @@ class DaggerConfig:
                 raise ValueError(f"dagger.{name} must be an integer >= 1, got {val!r}")
         if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
             raise ValueError(f"dagger.eval_episodes must be an integer >= 0, got {self.eval_episodes!r}")
+        if not isinstance(self.shrink, bool):
+            raise ValueError(f"dagger.shrink must be true or false, got {self.shrink!r}")
         if self.beta_schedule not in BETA_SCHEDULES:
             raise ValueError(
                 f"dagger.beta_schedule must be one of {BETA_SCHEDULES}, got {self.beta_schedule!r}"
@@ -273,6 +279,10 @@ class DaggerRun:
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
         return chosen
 
+    def _student(self) -> StudentPlanner:
+        """The student as it flies in this run's rollouts and validation."""
+        return StudentPlanner(self.policy, self.s.expert, shrink=self.s.dagger.shrink)
+
     def run_round(self, r: int, log: Logger, progress: Any = None) -> None:
         d = self.s.dagger
         # Two streams: a round whose shard survived a kill skips the rollouts, and its retraining
@@ -282,7 +292,7 @@ class DaggerRun:
         log("dagger/beta", beta, r)
         started = time.perf_counter()
         if r not in self.store.rounds():
-            student = StudentPlanner(self.policy, self.s.expert) if beta < 1.0 else None
+            student = self._student() if beta < 1.0 else None
             seeds = d.training_seeds(self.s.seed, r)
             bar = progress(total=None, desc=f"round {r} labels", leave=False) if progress else None
             variants = [dataclasses.asdict(e) for e in self.s.env_mix or (self.s.env,)]
@@ -318,7 +328,7 @@ class DaggerRun:
         trained = time.perf_counter()
         summary: dict[str, float] = {}
         if d.eval_episodes:
-            planner = StudentPlanner(self.policy, self.s.expert)
+            planner = self._student()
             summary = summarize(fly(planner, dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
             for key, tag in (("success", "success_rate"), ("fov_rate", "fov_rate"),
                              ("travel_time", "travel_time"), ("compute_time_median_ms", "compute_time_ms"),

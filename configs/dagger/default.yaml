@@ -15,3 +15,4 @@ pos_weight: 200.0       # position weight of the loss (1 is the paper's; 200 fit
 mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (primer_il/augment.py)
 eval_episodes: 50       # held-out validation episodes per round (about 5 s each round); they pick policy.pt
 eval_seed: 1000000000   # held-out seeds start here
+shrink: false           # the selection's shrink repair in the student's rollouts and validation

@@ -70,6 +70,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("expert.num_trajs=7", "num_trajs"),
         ("dagger.lr_schedule=step", "dagger.lr_schedule"),
         ("dagger.lr_min=0.1", "dagger.lr_min"),
+        ("dagger.shrink=maybe", "dagger.shrink"),
         ("mix=nope", "mix"),
         ("mix.variants=[{scenario: nope}]", "mix.variants[0]"),
     ],
@@ -142,3 +143,16 @@ def test_the_default_config_trains_on_the_papers_scenarios():
     ]
     none, _, _ = settings_from(compose_checked(["mix=none"], CONFIG_DIR, "train", TrainConfig, ("mix",)))
     assert none.env_mix == ()
+
+
+def test_dagger_shrink_reaches_the_students_rollouts_and_validation(tmp_path):
+    from primer_il.config import TrainConfig, settings_from
+    from primer_il.dagger import DaggerRun
+    from primer_il.overrides import compose_checked
+    from primer_il.train import CONFIG_DIR
+
+    for flag in (False, True):
+        cfg = compose_checked([f"dagger.shrink={flag}"], CONFIG_DIR, "train", TrainConfig, ("mix",))
+        settings, _, _ = settings_from(cfg)
+        run = DaggerRun(settings, tmp_path / str(flag), executor=None)
+        assert run._student().repairs.shrink is flag
