@@ -55,9 +55,10 @@ def paired(ref: dict[int, dict], other: dict[int, dict], both_succeeded: bool = 
     if not seeds:
         raise ValueError("the two files have no seed in common" + (" where both succeeded" * both_succeeded))
     diff = np.array([other[s]["cost"] - ref[s]["cost"] for s in seeds])
+    mean = float(diff.mean())
     base = float(np.mean([ref[s]["cost"] for s in seeds]))
     stderr = float(diff.std(ddof=1) / np.sqrt(len(diff))) if len(diff) > 1 else 0.0
-    return Paired(len(diff), float(diff.mean()), stderr, 100.0 * float(diff.mean()) / base)
+    return Paired(len(diff), mean, stderr, 100.0 * mean / base)
 
 
 def summary_line(name: str, episodes: dict[int, dict]) -> str:
