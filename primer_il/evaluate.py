@@ -9,7 +9,11 @@
 ``configs/expert/``, with ``num_trajs`` solutions per replan); ``smoothing=0`` turns off the
 student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
 its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third,
-``keep_when_infeasible=false`` flies the best candidate even when it is not feasible. Seeds are
+``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
+``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
+in the planner: an expert's objective, or the student's selection score (use the weights it was
+trained with). The reported ``cost`` keeps the default weights
+(:class:`primer_env.core.cost.CostWeights`), so figures stay comparable across planners. Seeds are
 ``seed .. seed+episodes-1`` (the default ``seed`` is the training runs' first held-out seed).
 ``scenario``, ``num_drones`` and ``num_obstacles`` set those env fields; any other env field is
 ``env.<field>=...``.
@@ -28,6 +32,7 @@ from omegaconf import OmegaConf
 
 from experts.config import ExpertConfig
 from primer_env.config import EnvConfig
+from primer_env.core.cost import CostWeights
 from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
 from primer_il.overrides import ConfigError, compose_checked
 from primer_il.schema import build, mutable_schema
@@ -35,6 +40,20 @@ from primer_il.schema import build, mutable_schema
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 PLANNERS = ("primer", "parm", "parm_star")
 EnvSchema = mutable_schema(EnvConfig)
+
+
+@dataclass
+class WeightOverrides:
+    """Cost weights that replace the planner's own; ``None`` keeps them."""
+
+    jerk: float | None = None
+    yaw: float | None = None
+    fov: float | None = None
+    final: float | None = None
+    time: float | None = None
+
+    def given(self) -> dict[str, float]:
+        return {k: float(v) for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
 @dataclass
@@ -52,6 +71,7 @@ class EvaluateConfig:
     num_drones: int | None = None
     num_obstacles: int | None = None
     env: EnvSchema = field(default_factory=EnvSchema)
+    weights: WeightOverrides = field(default_factory=WeightOverrides)
     episodes: int = 20
     seed: int = 1_000_000_000
     torch_threads: int = 1
@@ -70,6 +90,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.retime,
         cfg.snap_to_goal,
         cfg.shrink,
+        cfg.weights.given(),
     )
 
 
@@ -83,20 +104,27 @@ def build_planner(
     retime: bool = True,
     snap_to_goal: bool = True,
     shrink: bool = False,
+    weights: dict[str, float] | None = None,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
     defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime``,
     ``snap_to_goal`` and ``shrink`` as in :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` /
-    ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan)."""
+    ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan). ``weights``
+    replaces some of the cost weights: the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
+    weights = dict(weights or {})
     if name == "primer":
         from primer_il.checkpoint import load_policy
         from primer_il.planner import SMOOTHING, StudentPlanner
 
         smoothing = SMOOTHING if smoothing is None else smoothing
+        selection = None
+        if weights:
+            selection = ExpertConfig(weights=CostWeights(**{**dataclasses.asdict(CostWeights()), **weights}))
         return StudentPlanner(
             load_policy(checkpoint),
+            selection,
             precision=precision,
             smoothing=smoothing,
             keep_when_infeasible=keep_when_infeasible,
@@ -108,6 +136,7 @@ def build_planner(
     from experts.planner import ExpertPlanner
 
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
+    data["weights"] = {**data.get("weights", {}), **weights}
     return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": num_trajs})))
 
 
@@ -132,7 +161,11 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     try:
         node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig)
-        cfg = EvaluateConfig(**{k: node[k] for k in node if k != "env"}, env=OmegaConf.to_container(node.env))
+        cfg = EvaluateConfig(
+            **{k: node[k] for k in node if k not in ("env", "weights")},
+            env=OmegaConf.to_container(node.env),
+            weights=WeightOverrides(**OmegaConf.to_container(node.weights)),
+        )
         results, summary = run(cfg)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.evaluate: error: {exc}", file=sys.stderr)

@@ -33,6 +33,9 @@ from primer_il.policy import PolicyConfig
         (["env.nope=1"], "env.nope", ""),
         (["scenario=moon"], "scenario", "position_exchange"),
         (["num_drones=0"], "num_drones", ">= 1"),
+        (["weights.time=-1"], "time", ">= 0"),
+        (["planner=parm_star", "weights.fov=-2"], "fov", ">= 0"),
+        (["weights.speed=1"], "weights.speed", ""),
     ],
 )
 def test_evaluate_rejects_a_bad_setting_naming_it(overrides, named, accepted, capsys):

@@ -9,7 +9,8 @@ import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
 from experts.selection import Repairs, evaluate, select_checked
-from primer_il.evaluate import EvaluateConfig, make_planner
+from primer_env.core.cost import CostWeights
+from primer_il.evaluate import EvaluateConfig, WeightOverrides, make_planner
 from primer_il.planner import SMOOTHING, StudentPlanner
 from primer_il.policy import StudentPolicy
 
@@ -87,3 +88,11 @@ def test_the_repairs_reach_the_planner_from_evaluate():
     assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True)
     off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0))
     assert off.repairs == Repairs(0.0, False, False)
+
+
+def test_weight_overrides_reach_the_selection_and_the_experts():
+    student = make_planner(EvaluateConfig(weights=WeightOverrides(time=4.0)))
+    assert student.selection_config.weights == CostWeights(time=4.0)
+    assert make_planner(EvaluateConfig()).selection_config is None  # the selection's own default
+    expert = make_planner(EvaluateConfig(planner="parm_star", weights=WeightOverrides(time=4.0, fov=50.0)))
+    assert expert.expert.cfg.weights == CostWeights(time=4.0, fov=50.0)
