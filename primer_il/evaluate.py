@@ -121,7 +121,7 @@ def build_planner(
         smoothing = SMOOTHING if smoothing is None else smoothing
         selection = None
         if weights:
-            selection = ExpertConfig(weights=CostWeights(**{**dataclasses.asdict(CostWeights()), **weights}))
+            selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights))
         return StudentPlanner(
             load_policy(checkpoint),
             selection,
