@@ -35,25 +35,15 @@ from primer_env.config import EnvConfig
 from primer_env.core.cost import CostWeights
 from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
 from primer_il.overrides import ConfigError, compose_checked
-from primer_il.schema import build, mutable_schema
+from primer_il.schema import build, given, mutable_schema, overrides_schema
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
 PLANNERS = ("primer", "parm", "parm_star")
 EnvSchema = mutable_schema(EnvConfig)
 
 
-@dataclass
-class WeightOverrides:
-    """Cost weights that replace the planner's own; ``None`` keeps them."""
-
-    jerk: float | None = None
-    yaw: float | None = None
-    fov: float | None = None
-    final: float | None = None
-    time: float | None = None
-
-    def given(self) -> dict[str, float]:
-        return {k: float(v) for k, v in dataclasses.asdict(self).items() if v is not None}
+#: Cost weights that replace the planner's own (``None`` keeps them): ``weights.time=4``.
+WeightOverrides = overrides_schema(CostWeights)
 
 
 @dataclass
@@ -90,7 +80,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.retime,
         cfg.snap_to_goal,
         cfg.shrink,
-        cfg.weights.given(),
+        given(cfg.weights),
     )
 
 
@@ -113,7 +103,7 @@ def build_planner(
     replaces some of the cost weights: the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
-    weights = dict(weights or {})
+    weights = weights or {}
     if name == "primer":
         from primer_il.checkpoint import load_policy
         from primer_il.planner import SMOOTHING, StudentPlanner

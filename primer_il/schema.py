@@ -37,6 +37,21 @@ def mutable_schema(cls: type) -> type:
     return dataclasses.make_dataclass(f"{cls.__name__}Schema", specs)
 
 
+@functools.cache
+def overrides_schema(cls: type) -> type:
+    """A dataclass with the flat dataclass ``cls``'s fields, each optional and ``None`` by default:
+    the settings a command line may replace, leaving the others as they are (see :func:`given`)."""
+    hints = typing.get_type_hints(cls)
+    optional = {f.name: Optional[hints[f.name]] for f in dataclasses.fields(cls)}  # noqa: UP045
+    specs = [(name, kind, dataclasses.field(default=None)) for name, kind in optional.items()]
+    return dataclasses.make_dataclass(f"{cls.__name__}Overrides", specs)
+
+
+def given(overrides: Any) -> dict[str, Any]:
+    """The fields of an :func:`overrides_schema` instance that were set."""
+    return {k: v for k, v in dataclasses.asdict(overrides).items() if v is not None}
+
+
 def _plain_type(hint: Any) -> Any:
     """``X | None`` as ``Optional[X]`` (the spelling OmegaConf understands)."""
     args = typing.get_args(hint)
