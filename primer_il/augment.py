@@ -5,11 +5,17 @@ solution to the solution of the reflected scene: the dynamics, limits and the ca
 symmetric, gravity is along z, yaw angles change sign. So each labeled sample gives a second one
 for free: negate the y components of velocity, acceleration, goal, the slots' control points and
 the trajectory's control points, and negate the yaw rate and the yaw control points.
+
+The same reflection serves in flight (:class:`primer_il.inference.InferencePolicy` with
+``mirror``): the network's candidates for the reflected observation, reflected back
+(:func:`mirrored_observation`, :func:`reflected_actions`), are candidates for the original one.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
+from numpy.typing import NDArray
 
 from primer_env.core.trajectory import NUM_FREE_POS, NUM_POS_CTRL
 
@@ -38,3 +44,22 @@ def mirror(batch: dict[str, torch.Tensor], flip: torch.Tensor) -> dict[str, torc
     actions = batch["expert_actions"]
     out["expert_actions"] = torch.where(f.unsqueeze(-1), actions * ACTION_SIGN, actions)
     return out
+
+
+_OWN = OWN_SIGN.numpy()
+_SLOT = SLOT_SIGN.numpy()
+_ACTION = ACTION_SIGN.numpy().astype(np.float64)
+
+
+def mirrored_observation(obs: dict) -> dict:
+    """One env observation (a dict of arrays) reflected y -> -y; the masks are unchanged."""
+    out = dict(obs)
+    out["own"] = np.asarray(obs["own"], dtype=np.float32) * _OWN
+    for key in ("obstacles", "agents"):
+        out[key] = np.asarray(obs[key], dtype=np.float32) * _SLOT
+    return out
+
+
+def reflected_actions(actions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Actions ``(..., 22)`` reflected y -> -y (the reflection is its own inverse)."""
+    return actions * _ACTION

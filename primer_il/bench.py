@@ -1,12 +1,13 @@
 """Speed checks of the learning toolkit (printed, never asserted in tests).
 
-    python -m primer_il.bench latency  [--checkpoint PATH] [--samples 500]
+    python -m primer_il.bench latency  [--checkpoint PATH] [--samples 500] [--mirror both|on|off]
     python -m primer_il.bench labeling [--workers 2] [--states 48]
 
 ``latency``: the student's per-replan compute at batch 1 on one thread: the network forward
 (observation to K candidates) and the shared selection, medians over observations recorded
 from seeded episodes; plus the per-drone cost of one batched forward over 8 and 32 drones. Both
-network precisions (int8 MLP, which flies by default, and fp32) are measured in the same run.
+network precisions (int8 MLP, which flies by default, and fp32) are measured in the same run, each
+with and without the reflected observation's candidates (``mirror``, on by default in flight).
 ``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor
 in one run (each warmed up first, so NLP building and pool start-up are not counted).
 """
@@ -38,37 +39,52 @@ def _median_ms(samples: list[float]) -> float:
     return 1e3 * float(np.median(samples))
 
 
-def latency(policy: StudentPolicy, samples: int, precision: Precision = "int8") -> dict[str, float]:
-    """Median milliseconds of the network, the selection and both, batch 1, one thread."""
+def latency(
+    policy: StudentPolicy,
+    samples: int,
+    precision: Precision = "int8",
+    mirrors: tuple[bool, ...] = (True, False),
+) -> dict[str, float]:
+    """Median milliseconds of the network, the selection and both, batch 1, one thread, for each
+    ``mirror`` setting in ``mirrors`` (keys ``mirror_on/...``, ``mirror_off/...``). The settings
+    take turns on every observation, so a change in the machine's load reaches them alike."""
     torch.set_num_threads(1)
-    planner = StudentPlanner(policy, precision=precision)  # what flies: its forward, its selection
+    # what flies: its forward, its selection
+    planners = {m: StudentPlanner(policy, precision=precision, mirror=m) for m in mirrors}
     observations = recorded_observations(samples)
-    net, sel, total = [], [], []
+    times: dict[bool, tuple[list[float], list[float], list[float]]] = {m: ([], [], []) for m in mirrors}
+    out: dict[str, float] = {}
     with torch.inference_mode():
         for obs in observations[:20]:  # warm-up
-            planner.propose([obs])
+            for planner in planners.values():
+                planner.choose(obs, planner.propose([obs])[0])
         for obs in observations:
-            t0 = time.perf_counter()
-            cand = planner.propose([obs])[0]
-            t1 = time.perf_counter()
-            planner.choose(obs, cand)
-            t2 = time.perf_counter()
-            net.append(t1 - t0)
-            sel.append(t2 - t1)
-            total.append(t2 - t0)
-        out = {
-            "network_ms": _median_ms(net),
-            "selection_ms": _median_ms(sel),
-            "total_ms": _median_ms(total),
-            "total_p90_ms": 1e3 * float(np.percentile(total, 90)),
-        }
-        for batch in (8, 32):
-            per = []
-            for start in range(0, len(observations) - batch + 1, batch):
+            for m, planner in planners.items():
                 t0 = time.perf_counter()
-                planner.propose(observations[start : start + batch])
-                per.append((time.perf_counter() - t0) / batch)
-            out[f"network_per_drone_batch{batch}_ms"] = _median_ms(per)
+                cand = planner.propose([obs])[0]
+                t1 = time.perf_counter()
+                planner.choose(obs, cand)
+                t2 = time.perf_counter()
+                net, sel, total = times[m]
+                net.append(t1 - t0)
+                sel.append(t2 - t1)
+                total.append(t2 - t0)
+        for m, planner in planners.items():
+            net, sel, total = times[m]
+            key = f"mirror_{'on' if m else 'off'}"
+            out |= {
+                f"{key}/network_ms": _median_ms(net),
+                f"{key}/selection_ms": _median_ms(sel),
+                f"{key}/total_ms": _median_ms(total),
+                f"{key}/total_p90_ms": 1e3 * float(np.percentile(total, 90)),
+            }
+            for batch in (8, 32):
+                per = []
+                for start in range(0, len(observations) - batch + 1, batch):
+                    t0 = time.perf_counter()
+                    planner.propose(observations[start : start + batch])
+                    per.append((time.perf_counter() - t0) / batch)
+                out[f"{key}/network_per_drone_batch{batch}_ms"] = _median_ms(per)
     return out
 
 
@@ -99,6 +115,7 @@ def main(argv: list[str] | None = None) -> None:
     lat.add_argument("--checkpoint", default=None, help="a policy checkpoint (default: random weights)")
     lat.add_argument("--samples", type=int, default=500)
     lat.add_argument("--precision", choices=("both", *PRECISIONS), default="both")
+    lat.add_argument("--mirror", choices=("both", "on", "off"), default="both")
     lab = sub.add_parser("labeling", help="serial vs process executor")
     lab.add_argument("--workers", type=int, default=2)
     lab.add_argument("--states", type=int, default=48)
@@ -113,8 +130,11 @@ def main(argv: list[str] | None = None) -> None:
         else:
             policy = StudentPolicy()
         precisions = PRECISIONS[::-1] if args.precision == "both" else (args.precision,)
+        mirrors = {"both": (True, False), "on": (True,), "off": (False,)}[args.mirror]
         print(f"student latency, batch 1, 1 thread, {args.samples} observations (median ms):")
-        result = {f"{p}/{k}": v for p in precisions for k, v in latency(policy, args.samples, p).items()}
+        result = {}
+        for p in precisions:
+            result |= {f"{p}/{k}": v for k, v in latency(policy, args.samples, p, mirrors).items()}
     else:
         if args.workers < 1 or args.states < 2 * args.workers:
             parser.error("--workers must be >= 1 and --states >= 2 x workers")

@@ -8,7 +8,8 @@
 :data:`primer_il.checkpoint.PRETRAINED`), ``parm`` or ``parm_star`` (the experts of
 ``configs/expert/``, with ``num_trajs`` solutions per replan); ``smoothing=0`` turns off the
 student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
-its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third,
+its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third, ``mirror=false`` drops
+the candidates proposed for the reflected observation (:mod:`primer_il.inference`),
 ``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
 in the planner: an expert's objective, or the student's selection score (use the weights it was
@@ -56,6 +57,7 @@ class EvaluateConfig:
     retime: bool = True  # primer: also offer each candidate retimed to its limits
     snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
     shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
+    mirror: bool = True  # primer: also propose the candidates of the reflected observation
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -81,6 +83,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.snap_to_goal,
         cfg.shrink,
         given(cfg.weights),
+        cfg.mirror,
     )
 
 
@@ -95,11 +98,13 @@ def build_planner(
     snap_to_goal: bool = True,
     shrink: bool = False,
     weights: dict[str, float] | None = None,
+    mirror: bool = True,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
     defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime``,
-    ``snap_to_goal`` and ``shrink`` as in :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` /
-    ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions per replan). ``weights``
+    ``snap_to_goal``, ``shrink`` and ``mirror`` as in :class:`~primer_il.planner.StudentPlanner`)
+    or an expert (``parm`` / ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions
+    per replan). ``weights``
     replaces some of the cost weights: the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
@@ -121,6 +126,7 @@ def build_planner(
             retime=retime,
             snap_to_goal=snap_to_goal,
             shrink=shrink,
+            mirror=mirror,
         )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner

@@ -12,6 +12,12 @@ Two things make a replan cheap at batch 1 (one drone due, the common case):
   (the feature is its output at the last filled slot, as in :class:`SlotEncoder`) by a small
   Numba loop, which beats one ``torch.nn.LSTM`` call's fixed overhead at these sizes. Several
   observations go through the policy's own batched encoders.
+
+With ``mirror`` the network also answers each observation reflected y -> -y (an exact symmetry of
+the problem, :mod:`primer_il.augment`), and those K candidates, reflected back, follow the K
+direct ones: ``2K`` candidates from one forward over twice the batch. The MLP's cost at batch 2 is
+close to its cost at batch 1 (it is bound by reading its weights), and the selection gets a second,
+differently erring estimate of each expert answer to choose from.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ from numba import njit
 from torch import nn
 
 from primer_env.observation import OBS_KEYS
+from primer_il.augment import mirrored_observation, reflected_actions
 from primer_il.policy import SlotEncoder, StudentPolicy, batch_observations
 
 Precision = Literal["fp32", "int8"]
@@ -79,17 +86,22 @@ def _lstm_last_hidden(seq, w_ih, w_hh, bias):  # pragma: no cover - compiled
 
 
 class InferencePolicy:
-    """Observations (env dicts) to candidates ``(n, K, 22)`` in [-1, 1], float64.
+    """Observations (env dicts) to candidates ``(n, K, 22)`` in [-1, 1], float64, or
+    ``(n, 2K, 22)`` with ``mirror`` (see the module docstring).
 
     Args:
         policy: the trained student; it is copied, so later training does not change this one.
         precision: ``"int8"`` (quantized MLP, the default) or ``"fp32"``.
+        mirror: also propose the reflected observation's candidates, reflected back.
     """
 
-    def __init__(self, policy: StudentPolicy, precision: Precision = "int8") -> None:
+    def __init__(self, policy: StudentPolicy, precision: Precision = "int8", mirror: bool = False) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        if not isinstance(mirror, bool):
+            raise ValueError(f"mirror must be true or false, got {mirror!r}")
         self.precision = precision
+        self.mirror = mirror
         self.policy = copy.deepcopy(policy).eval()
         self.num_candidates = policy.config.num_candidates
         if precision == "int8":
@@ -101,12 +113,18 @@ class InferencePolicy:
 
     @torch.inference_mode()
     def __call__(self, observations: list[dict]) -> np.ndarray:
-        if len(observations) == 1:
-            features = torch.from_numpy(self._features(observations[0]))[None]
-            out = torch.tanh(self.policy.mlp(features)).view(1, self.num_candidates, -1)
+        n = len(observations)
+        if self.mirror:
+            observations = [*observations, *(mirrored_observation(o) for o in observations)]
+        if n == 1:  # one drone (and its reflection): the compiled LSTMs
+            features = torch.from_numpy(np.stack([self._features(o) for o in observations]))
+            out = torch.tanh(self.policy.mlp(features)).view(len(observations), self.num_candidates, -1)
         else:
             out = self.policy(batch_observations(observations))
-        return np.clip(out.double().numpy(), -1.0, 1.0)
+        out = np.clip(out.double().numpy(), -1.0, 1.0)
+        if not self.mirror:
+            return out
+        return np.concatenate([out[:n], reflected_actions(out[n:])], axis=1)
 
     def _features(self, obs: dict) -> np.ndarray:
         arrays = {k: np.asarray(obs[k], dtype=np.float32) for k in OBS_KEYS}

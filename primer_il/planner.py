@@ -16,6 +16,12 @@ from primer_il.policy import StudentPolicy
 #: it gave a mean cost of 28.1 against 62.6 without (travel 6.7 s against 8.9 s); weights 10-100
 #: were within 1 of each other when tried (with the originals offered beside the repairs).
 SMOOTHING = 30.0
+#: Whether the student also proposes its candidates for the reflected observation
+#: (:class:`~primer_il.inference.InferencePolicy`'s ``mirror``). Measured with the shipped policy,
+#: single trefoil, against the same planner without it (paired per seed, episodes both finished):
+#: 600 seeds from 1,000,000,000: -1.37 +- 0.50 of cost, travel 7.04 -> 6.73 s, 599 / 600 either
+#: way; 600 seeds from 2,300,000,000: -0.56 +- 0.28, 597 -> 599 / 600; see docs/training/README.md.
+MIRROR = True
 
 
 class StudentPlanner:
@@ -43,7 +49,9 @@ class StudentPlanner:
     ``0`` leaves them as the network made them). ``retime`` and ``snap_to_goal`` (both on by
     default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
     offered retimed to its limits, and the candidates' end points are moved onto the goal;
-    ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough. Measured
+    ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough.
+    ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's answers to the reflected
+    observation, reflected back (:mod:`primer_il.inference`). Measured
     with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
     travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
     (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.
@@ -59,8 +67,9 @@ class StudentPlanner:
         retime: bool = True,
         snap_to_goal: bool = True,
         shrink: bool = False,
+        mirror: bool = MIRROR,
     ) -> None:
-        self.network = InferencePolicy(policy, precision)
+        self.network = InferencePolicy(policy, precision, mirror)
         self.selection_config = selection_config
         self.repairs = Repairs(float(smoothing), bool(retime), bool(snap_to_goal), bool(shrink))
         self.keep_when_infeasible = bool(keep_when_infeasible)
@@ -72,7 +81,8 @@ class StudentPlanner:
             self.choose(obs, self.propose([obs])[0])
 
     def propose(self, observations: list[dict]) -> np.ndarray:
-        """Candidates ``(n, K, 22)`` (float64, within [-1, 1]) for ``n`` observations."""
+        """Candidates ``(n, K, 22)`` (``2K`` with ``mirror``; float64, within [-1, 1]) for ``n``
+        observations."""
         return self.network(observations)
 
     def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray | None:

@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from primer_env.observation import OWN_DIM, SLOT_DIM
+from primer_il.augment import mirrored_observation, reflected_actions
 from primer_il.inference import InferencePolicy
 from primer_il.policy import StudentPolicy, batch_observations
 
@@ -74,3 +75,38 @@ def test_the_copy_does_not_follow_later_training(policy):
 def test_bad_precision_is_named(policy):
     with pytest.raises(ValueError, match="precision must be one of"):
         InferencePolicy(policy, "fp16")
+
+
+@pytest.mark.parametrize("count", [1, 3])
+def test_mirror_adds_the_reflected_observations_candidates_reflected_back(policy, count):
+    rng = np.random.default_rng(3)
+    batch = [observation(rng, 2, 1) for _ in range(count)]
+    got = InferencePolicy(policy, "fp32", mirror=True)(batch)
+    assert got.shape == (count, 2 * policy.config.num_candidates, 22)
+    k = policy.config.num_candidates
+    np.testing.assert_allclose(got[:, :k], eager(policy, batch), atol=2e-6)
+    want = reflected_actions(eager(policy, [mirrored_observation(o) for o in batch]))
+    np.testing.assert_allclose(got[:, k:], want, atol=2e-6)
+    assert np.abs(got[:, k:] - got[:, :k]).max() > 1e-3  # an untrained network is not symmetric
+
+
+def test_the_reflection_negates_y_and_yaw_and_is_its_own_inverse():
+    obs = observation(np.random.default_rng(4), 1, 1)
+    flipped = mirrored_observation(obs)
+    assert flipped["own"][1] == -obs["own"][1] and flipped["own"][6] == -obs["own"][6]  # v_y, yaw rate
+    assert flipped["own"][0] == obs["own"][0] and flipped["own"][9] == obs["own"][9]  # v_x, goal z
+    assert flipped["obstacles"][0, 4] == -obs["obstacles"][0, 4]  # the second control point's y
+    np.testing.assert_array_equal(flipped["obstacles_mask"], obs["obstacles_mask"])
+    twice = mirrored_observation(flipped)
+    for key in obs:
+        np.testing.assert_array_equal(twice[key], obs[key])
+    action = np.linspace(-1.0, 1.0, 22)
+    back = reflected_actions(action)
+    assert back[1] == -action[1] and back[0] == action[0] and back[15] == -action[15]
+    assert back[21] == action[21]  # the time
+    np.testing.assert_array_equal(reflected_actions(back), action)
+
+
+def test_bad_mirror_is_named(policy):
+    with pytest.raises(ValueError, match="mirror must be true or false"):
+        InferencePolicy(policy, "fp32", mirror="yes")

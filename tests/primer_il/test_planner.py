@@ -96,3 +96,8 @@ def test_weight_overrides_reach_the_selection_and_the_experts():
     assert make_planner(EvaluateConfig()).selection_config is None  # the selection's own default
     expert = make_planner(EvaluateConfig(planner="parm_star", weights=WeightOverrides(time=4.0, fov=50.0)))
     assert expert.expert.cfg.weights == CostWeights(time=4.0, fov=50.0)
+
+
+def test_the_mirror_option_reaches_the_network_from_evaluate():
+    assert make_planner(EvaluateConfig()).network.mirror is True  # what flies by default
+    assert make_planner(EvaluateConfig(mirror=False)).network.mirror is False
