@@ -114,12 +114,12 @@ class InferencePolicy:
     @torch.inference_mode()
     def __call__(self, observations: list[dict]) -> np.ndarray:
         n = len(observations)
-        if self.mirror:
-            observations = [*observations, *(mirrored_observation(o) for o in observations)]
         if n == 1:  # one drone (and its reflection): the compiled LSTMs
-            features = torch.from_numpy(np.stack([self._features(o) for o in observations]))
-            out = torch.tanh(self.policy.mlp(features)).view(len(observations), self.num_candidates, -1)
+            features = torch.from_numpy(self._features(observations[0]))
+            out = torch.tanh(self.policy.mlp(features)).view(len(features), self.num_candidates, -1)
         else:
+            if self.mirror:
+                observations = [*observations, *(mirrored_observation(o) for o in observations)]
             out = self.policy(batch_observations(observations))
         out = np.clip(out.double().numpy(), -1.0, 1.0)
         if not self.mirror:
@@ -127,9 +127,15 @@ class InferencePolicy:
         return np.concatenate([out[:n], reflected_actions(out[n:])], axis=1)
 
     def _features(self, obs: dict) -> np.ndarray:
+        """The MLP's input rows for one observation: ``(1, F)``, or ``(2, F)`` with ``mirror``
+        (the second row is the reflected observation's)."""
         arrays = {k: np.asarray(obs[k], dtype=np.float32) for k in OBS_KEYS}
-        parts = [(arrays["own"] - self._own_mean) / self._own_std]
-        for key, lstm in (("obstacles", self._obstacles), ("agents", self._agents)):
-            filled = round(float(arrays[f"{key}_mask"].sum()))  # filled slots form a prefix
-            parts.append(lstm((arrays[key][:filled] - self._slot_mean) / self._slot_std))
-        return np.concatenate(parts).astype(np.float32, copy=False)
+        views = [arrays, mirrored_observation(arrays)] if self.mirror else [arrays]
+        rows = []
+        for view in views:
+            parts = [(view["own"] - self._own_mean) / self._own_std]
+            for key, lstm in (("obstacles", self._obstacles), ("agents", self._agents)):
+                filled = round(float(view[f"{key}_mask"].sum()))  # filled slots form a prefix
+                parts.append(lstm((view[key][:filled] - self._slot_mean) / self._slot_std))
+            rows.append(np.concatenate(parts))
+        return np.stack(rows).astype(np.float32, copy=False)

@@ -86,7 +86,8 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
         f"Command: `{command}`",
         "",
         f"{len(s.seeds)} episode(s) per cell, seeds {seeds}; student: {payload['checkpoint']}, "
-        f"MLP precision {s.precision}; machine: {payload['machine']}, one thread per planner.",
+        f"MLP precision {s.precision}, {_candidates()}; machine: {payload['machine']}, one thread "
+        "per planner.",
         "",
         "## Ours",
         "",
@@ -115,3 +116,10 @@ def publish(out: Path, docs: Path) -> None:
     for path in out.iterdir():
         if path.suffix in {".json", ".csv", ".md", ".png", ".gif"}:
             shutil.copy2(path, docs / path.name)
+
+
+def _candidates() -> str:
+    """How many candidates the student's selection sees (the planner's default)."""
+    from primer_il.planner import MIRROR
+
+    return "6 candidates and their 6 mirrored ones" if MIRROR else "6 candidates"

@@ -159,7 +159,8 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
         student.choose(obs, student.propose([obs])[0])
         student_ms.append(1e3 * (time.perf_counter() - t0))
     nan = float("nan")  # a column that does not apply to the row
-    rows = [{"what": f"PRIMER (K = 6, {s.precision}), network + selection", "drones": 1,
+    mirrored = " + 6 mirrored" if student.network.mirror else ""
+    rows = [{"what": f"PRIMER (K = 6{mirrored}, {s.precision}), network + selection", "drones": 1,
              "median_ms": float(np.median(student_ms)), "ratio": 1.0,
              "network_selection_ms": float(np.median(student_ms)), "check_ms": nan}]  # fmt: skip
     for trajs in s.expert_trajs:
