@@ -21,6 +21,7 @@ SMOOTHING = 30.0
 #: single trefoil, against the same planner without it (paired per seed, episodes both finished):
 #: 600 seeds from 1,000,000,000: -1.37 +- 0.50 of cost, travel 7.04 -> 6.73 s, 599 / 600 either
 #: way; 600 seeds from 2,300,000,000: -0.56 +- 0.28, 597 -> 599 / 600; see docs/training/README.md.
+#: It costs about 0.2 ms per replan (1.22 against 1.02 ms, ``python -m primer_il.bench latency``).
 MIRROR = True
 
 
