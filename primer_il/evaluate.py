@@ -57,7 +57,7 @@ class EvaluateConfig:
     retime: bool = True  # primer: also offer each candidate retimed to its limits
     snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
     shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
-    mirror: bool = True  # primer: also propose the candidates of the reflected observation
+    mirror: bool | None = None  # primer: the reflected observation's candidates too (None: MIRROR)
     num_trajs: int = 1
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -98,22 +98,23 @@ def build_planner(
     snap_to_goal: bool = True,
     shrink: bool = False,
     weights: dict[str, float] | None = None,
-    mirror: bool = True,
+    mirror: bool | None = None,
 ) -> Planner:
-    """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing``
-    defaults to :data:`primer_il.planner.SMOOTHING`; ``keep_when_infeasible``, ``retime``,
-    ``snap_to_goal``, ``shrink`` and ``mirror`` as in :class:`~primer_il.planner.StudentPlanner`)
-    or an expert (``parm`` / ``parm_star`` from ``configs/expert/`` with ``num_trajs`` solutions
-    per replan). ``weights``
-    replaces some of the cost weights: the expert's, or those of the student's selection."""
+    """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing`` and
+    ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`;
+    ``keep_when_infeasible``, ``retime``, ``snap_to_goal``, ``shrink`` and ``mirror`` as in
+    :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
+    ``configs/expert/`` with ``num_trajs`` solutions per replan). ``weights`` replaces some of the
+    cost weights: the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     weights = weights or {}
     if name == "primer":
         from primer_il.checkpoint import load_policy
-        from primer_il.planner import SMOOTHING, StudentPlanner
+        from primer_il.planner import MIRROR, SMOOTHING, StudentPlanner
 
         smoothing = SMOOTHING if smoothing is None else smoothing
+        mirror = MIRROR if mirror is None else mirror
         selection = None
         if weights:
             selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights))
