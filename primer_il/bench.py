@@ -5,7 +5,7 @@
 
 ``latency``: the student's per-replan compute at batch 1 on one thread: the network forward
 (observation to K candidates) and the shared selection, medians over observations recorded
-from seeded episodes; plus the per-drone cost of one batched forward over 8 and 32 drones. Both
+from seeded episodes; plus the per-drone cost of the network over 8 and 32 drones at once. Both
 network precisions (the int8 MLP, which flies by default, and fp32) are measured in the same run, each
 with and without the reflected observation's candidates (``mirror``, on by default in flight).
 ``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor

@@ -2,17 +2,19 @@
 
 ``precision="int8"`` (the default) runs the MLP dynamically quantized (int8 weights, per-tensor
 scales, activations quantized per forward; ``torch.ao.quantization``). Its outputs move by a few
-1e-2 at most from the float32 ones (within [-1, 1]), and as the activations' scale is chosen per
-forward, a drone's candidates also depend slightly on the other drones in its batch. It is the
-default because it is what the training runs flew and validated their rounds with, and what every
-published figure flew. ``precision="fp32"`` keeps the trained weights exactly.
+1e-2 at most from the float32 ones (within [-1, 1]). It is the default because it is what the
+training runs flew and validated their rounds with, and what every published figure flew.
+``precision="fp32"`` keeps the trained weights exactly.
 
-A single observation (one drone due, the common case) goes through
-:class:`~primer_il.single_forward.SingleForward`: compiled slot LSTMs over the filled slots and an
-MLP that reads only the weight rows of the nonzero (post-ReLU) activations, in either precision
-(the int8 one computed as ``torch`` computes it, bit for bit as measured). Several observations go
-through the policy's own batched ``torch`` forward (int8), or through the compiled one
-observation at a time (fp32: faster per drone at these sizes).
+Every observation goes through :class:`~primer_il.single_forward.SingleForward` on its own:
+compiled slot LSTMs over the filled slots and an MLP that reads only the weight rows of the
+nonzero (post-ReLU) activations, in either precision (the int8 one computed as ``torch`` computes
+a forward of that one observation, bit for bit as measured). So a drone's candidates are what it
+would compute alone, on board: they do not depend on which other drones replan in the same step
+(torch's batched int8 forward chose one activation scale for the whole batch, which coupled
+them), and per drone this is faster than the batched forward at 1 to 32 drones
+(``docs/training/2026-12-19/int8_batched_vs_each.py``). :meth:`InferencePolicy.batched` keeps
+torch's batched forward, for comparison (nothing in flight or training calls it).
 
 With ``mirror`` the network also answers each observation reflected y -> -y (an exact symmetry of
 the problem, :mod:`primer_il.augment`), and those K candidates, reflected back, follow the K
@@ -49,6 +51,13 @@ def quantized(mlp: nn.Module) -> nn.Module:
         return quantize_dynamic(mlp, {nn.Linear}, dtype=torch.qint8, inplace=False).eval()
 
 
+def _require_some(observations: list[dict]) -> int:
+    """``len(observations)``; raises ``ValueError`` for an empty list."""
+    if not observations:
+        raise ValueError("observations must hold at least one observation")
+    return len(observations)
+
+
 class InferencePolicy:
     """Observations (env dicts) to candidates ``(n, K, 22)`` in [-1, 1], float64, or
     ``(n, 2K, 22)`` with ``mirror`` (see the module docstring).
@@ -76,23 +85,24 @@ class InferencePolicy:
 
     @torch.inference_mode()
     def __call__(self, observations: list[dict]) -> np.ndarray:
-        n = len(observations)
-        if n == 0:
-            raise ValueError("observations must hold at least one observation")
-        rows = self._single.rows  # 2 with the mirror
-        if self.precision == "fp32" or n == 1:
-            # Compiled, one observation at a time: per drone this beats the batched torch forward
-            # at 1, 8 and 32 drones in float32, and a drone's candidates do not depend on the rest
-            # of the batch. int8 quantizes a whole batch with one scale, as torch does: several
-            # observations go through torch.
-            out = torch.tanh(
-                torch.from_numpy(np.stack([self._single.outputs(o) for o in observations]))
-            ).numpy()
-        else:
-            if self.mirror:
-                observations = [*observations, *(mirrored_observation(o) for o in observations)]
-            batched = self.policy(batch_observations(observations)).numpy()  # direct rows, then mirrored
-            out = batched.reshape(rows, n, -1).transpose(1, 0, 2)
+        _require_some(observations)
+        out = torch.tanh(torch.from_numpy(np.stack([self._single.outputs(o) for o in observations])))
+        return self._candidates(out.numpy())
+
+    @torch.inference_mode()
+    def batched(self, observations: list[dict]) -> np.ndarray:
+        """As calling it, but through the policy's batched ``torch`` forward: the same candidates in
+        fp32 (to float rounding); in int8 one activation scale serves the whole batch, so a
+        drone's candidates move a little with the rest of the batch."""
+        n = _require_some(observations)
+        if self.mirror:
+            observations = [*observations, *(mirrored_observation(o) for o in observations)]
+        out = self.policy(batch_observations(observations)).numpy()  # direct rows, then mirrored
+        return self._candidates(out.reshape(self._single.rows, n, -1).transpose(1, 0, 2))
+
+    def _candidates(self, out: np.ndarray) -> np.ndarray:
+        """``(n, rows, K * 22)`` network outputs (after the tanh) to the candidates."""
+        n, rows = out.shape[:2]
         out = np.clip(out.astype(np.float64), -1.0, 1.0).reshape(n, rows, self.num_candidates, -1)
         if not self.mirror:
             return out[:, 0]

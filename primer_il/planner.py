@@ -28,11 +28,11 @@ MIRROR = True
 class StudentPlanner:
     """Drives decision-due drones with a :class:`StudentPolicy`.
 
-    ``propose(observations)`` returns the K candidates of each observation (one batched forward);
-    ``actions(env, obs, infos)`` picks each due drone's trajectory with
-    :func:`experts.selection.select_checked` (a candidate, or a repaired candidate) and reports
-    its compute time to the env: the batched forward's time divided among the drones in the batch,
-    plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
+    ``propose(observations)`` returns the K candidates of each observation (each drone's forward
+    on its own observation, as on board); ``actions(env, obs, infos)`` picks each due drone's
+    trajectory with :func:`experts.selection.select_checked` (a candidate, or a repaired
+    candidate) and reports its compute time to the env: the forwards' time divided among the due
+    drones, plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
     candidate collides with a predicted obstacle or drone, or exceeds a limit, gets no action: it
     keeps flying its committed plan, as with an expert whose solve failed (in
     ``latency_mode="measured"`` the attempt still costs its compute time; a drone already inside

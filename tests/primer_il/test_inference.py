@@ -52,21 +52,34 @@ def test_fp32_batch_equals_the_policy_and_int8_stays_close(policy):
     batch = [observation(rng, int(rng.integers(0, 5)), int(rng.integers(0, 5))) for _ in range(16)]
     want = eager(policy, batch)
     np.testing.assert_allclose(InferencePolicy(policy, "fp32")(batch), want, atol=2e-6)
+    np.testing.assert_allclose(InferencePolicy(policy, "fp32").batched(batch), want, atol=2e-6)
     int8 = InferencePolicy(policy, "int8")
-    single = np.concatenate([int8([obs]) for obs in batch])
-    # The activations' int8 scale is set per forward, so the batch changes the result a little.
-    np.testing.assert_allclose(int8(batch), single, atol=0.01)
-    err = np.abs(single - want)
+    err = np.abs(int8(batch) - want)
     assert err.max() < 0.05 and err.max() > 0.0  # quantized: close, but not the same weights
+    # torch's batched int8 forward sets one activation scale for the batch: close, not equal.
+    np.testing.assert_allclose(int8.batched(batch), int8(batch), atol=0.01)
 
 
-def test_fp32_candidates_do_not_depend_on_the_rest_of_the_batch(policy):
+@pytest.mark.parametrize("precision", ["fp32", "int8"])
+@pytest.mark.parametrize("mirror", [False, True])
+def test_candidates_do_not_depend_on_the_rest_of_the_batch(policy, precision, mirror):
+    """A drone computes alone on board: what the others replanning in the same step see must not
+    reach its candidates."""
     rng = np.random.default_rng(5)
     batch = [observation(rng, int(rng.integers(0, 5)), int(rng.integers(0, 5))) for _ in range(5)]
-    net = InferencePolicy(policy, "fp32", mirror=True)
+    net = InferencePolicy(policy, precision, mirror=mirror)
     together = net(batch)
     for i, obs in enumerate(batch):
         np.testing.assert_array_equal(together[i], net([obs])[0])
+
+
+def test_int8_batched_forward_depends_on_the_batch(policy):
+    """The coupling the per-observation forward removes (so the test above can fail): one
+    observation's candidates from torch's batched int8 forward change with its batch mates."""
+    rng = np.random.default_rng(5)
+    batch = [observation(rng, int(rng.integers(0, 5)), int(rng.integers(0, 5))) for _ in range(5)]
+    net = InferencePolicy(policy, "int8")
+    assert not np.array_equal(net.batched(batch)[0], net.batched(batch[:1])[0])
 
 
 def test_int8_mirror_keeps_each_drones_rows_together(policy):
@@ -81,6 +94,8 @@ def test_int8_mirror_keeps_each_drones_rows_together(policy):
 def test_an_empty_batch_is_an_error(policy):
     with pytest.raises(ValueError, match="at least one observation"):
         InferencePolicy(policy, "fp32")([])
+    with pytest.raises(ValueError, match="at least one observation"):
+        InferencePolicy(policy, "int8").batched([])
 
 
 def test_the_copy_does_not_follow_later_training(policy):
