@@ -18,8 +18,8 @@ from primer_env.baseline import straight_to_goal
 from primer_env.scenarios import SCENARIOS
 
 KEYS = [
-    "success", "travel_time", "collisions_drone_drone", "collisions_drone_obstacle", "fov_rate",
-    "max_cont_fov_frames", "transl_violation_rate", "yaw_violation_rate", "cost",
+    "success", "travel_time", "collisions_drone_drone", "collisions_drone_obstacle", "collisions_stale_track",
+    "fov_rate", "max_cont_fov_frames", "transl_violation_rate", "yaw_violation_rate", "cost",
 ]  # fmt: skip
 
 

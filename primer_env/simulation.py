@@ -24,7 +24,7 @@ from primer_env.core.camera import Camera, attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
 from primer_env.core.deconfliction import Deconflictor, PlanStatus
-from primer_env.core.metrics import DynamicLimits, EpisodeMetrics
+from primer_env.core.metrics import STALE_TRACK_AGE, DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
 from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
@@ -268,6 +268,7 @@ class Swarm:
             integrand,
             int(dd.sum()) // 2,  # dd is symmetric: each pair once
             int(do.sum()),
+            self._stale_collisions(do, float(ts[-1])),
         )
         arrived_now = self._arrivals(ts, true_pos)
 
@@ -288,6 +289,15 @@ class Swarm:
             yaw_violation=yawv.any(axis=0),
             any_collision=bool(collision.any()),
         )
+
+    def _stale_collisions(self, do: NDArray[np.bool_], t: float) -> int:
+        """How many of the drone-obstacle overlaps ``do`` ``(k, n, m)`` involve a track older than
+        :data:`STALE_TRACK_AGE` at the end of the step (the step is 0.1 s: finer times would not
+        move a 0.5 s threshold)."""
+        if not do.any():
+            return 0
+        stale = self.perception.age(t) > STALE_TRACK_AGE  # inf where never detected: stale
+        return int((do & stale[None]).sum())
 
     def _goal_distance(self) -> FloatArray:
         gap = self.true_pos - self.goals

@@ -16,9 +16,9 @@ class Planner(Protocol):
 
 #: The metrics averaged over episodes in summaries (success as a rate).
 SUMMARY_KEYS = (
-    "success", "travel_time", "collisions_drone_drone", "collisions_drone_obstacle", "fov_rate",
-    "max_cont_fov_frames", "transl_violation_rate", "yaw_violation_rate", "compute_time_median_ms",
-    "cost",
+    "success", "travel_time", "collisions_drone_drone", "collisions_drone_obstacle", "collisions_stale_track",
+    "fov_rate", "max_cont_fov_frames", "transl_violation_rate", "yaw_violation_rate",
+    "compute_time_median_ms", "cost",
 )  # fmt: skip
 
 

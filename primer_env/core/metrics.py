@@ -16,6 +16,10 @@ Sampled at every simulation step of one episode; nothing is carried across episo
   (relative). Both signs count.
 - ``plans_committed`` / ``plans_reverted`` / ``plans_late``: outcomes of the replanning cycles.
 - ``collisions_*``: colliding pair-samples (a pair in collision during one sample counts once).
+  ``collisions_stale_track`` counts the drone-obstacle ones in which the drone's track of that
+  obstacle rested on a detection more than :data:`STALE_TRACK_AGE` old (its own or a teammate's),
+  or it had none: collisions with what the camera had lost, the hazard a limited field of view
+  brings (always 0 with ``perception="oracle"``).
 - ``cost``: the expert cost (:mod:`primer_env.core.cost`) of each drone's executed trajectory,
   averaged over drones; ``cost_<term>`` are its weighted terms (``jerk``, ``yaw``, ``fov``,
   ``final``, ``time``; they sum to ``cost``). ``final`` is measured where the episode ends, so
@@ -35,6 +39,9 @@ from primer_env.core.cost import CostWeights
 
 #: Relative tolerance above a limit before a sample counts as a violation.
 VIOLATION_TOL = 1e-2
+#: Track age (s) beyond which a drone-obstacle collision counts as one with a stale track: ten
+#: camera frames at the default 20 Hz, where a tracked obstacle in view is at most 0.05 s old.
+STALE_TRACK_AGE = 0.5
 
 METRIC_KEYS = (
     "success",
@@ -42,6 +49,7 @@ METRIC_KEYS = (
     "all_arrived",
     "collisions_drone_drone",
     "collisions_drone_obstacle",
+    "collisions_stale_track",
     "fov_rate",
     "max_cont_fov_frames",
     "transl_violation_rate",
@@ -139,6 +147,7 @@ class EpisodeMetrics:
         self.jerk_abs = np.zeros(n)
         self.collisions_dd = 0
         self.collisions_do = 0
+        self.collisions_stale = 0
         self.compute_times: list[float] = []
         self.outcomes = {"committed": 0, "reverted": 0, "late": 0}
         self.arrival = np.full(n, np.nan)
@@ -159,8 +168,10 @@ class EpisodeMetrics:
         fov_integrand: ArrayLike,
         collisions_dd: int,
         collisions_do: int,
+        collisions_stale: int = 0,
     ) -> None:
-        """Add ``k`` samples: per-drone arrays with leading shape ``(k, n)``.
+        """Add ``k`` samples: per-drone arrays with leading shape ``(k, n)``; ``collisions_stale``
+        is the part of ``collisions_do`` with a stale track (see the module docstring).
 
         The violation flags come from :meth:`DynamicLimits.violations` (the caller needs them too).
         """
@@ -193,6 +204,7 @@ class EpisodeMetrics:
         self.jerk_abs += dt * np.sqrt(jj.sum(axis=-1)).sum(axis=0)
         self.collisions_dd += int(collisions_dd)
         self.collisions_do += int(collisions_do)
+        self.collisions_stale += int(collisions_stale)
 
     def record_compute_time(self, seconds: float) -> None:
         self.compute_times.append(float(seconds))
@@ -229,6 +241,7 @@ class EpisodeMetrics:
             "all_arrived": float(arrived),
             "collisions_drone_drone": float(self.collisions_dd),
             "collisions_drone_obstacle": float(self.collisions_do),
+            "collisions_stale_track": float(self.collisions_stale),
             "fov_rate": float(self.view_count.sum() / ranged) if ranged else 0.0,
             "max_cont_fov_frames": float(frames.mean()),
             "transl_violation_rate": float(self.transl_viol.sum() / (total * self.n)),

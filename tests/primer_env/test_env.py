@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import api_test, parallel_api_test, render_test
 
 import primer_env
+from primer_env.baseline import straight_to_goal
 from primer_env.core.deconfliction import PlanStatus
 from primer_env.core.trajectory import BOX_SCALE
 from primer_env.env import INFO_KEYS
@@ -267,3 +268,26 @@ def test_episode_ends_for_all_drones_at_once() -> None:
     assert steps == 10 and all(truncs.values()) and not any(terms.values())
     with pytest.raises(RuntimeError, match="reset"):
         env.step({})
+
+
+def _straight_flight_collisions(seed: int, **fields) -> tuple[float, float]:
+    """Drone-obstacle and stale-track collision counts of a straight flight through the trefoil."""
+    fields = {"scenario": "single_trefoil", "max_time": 8.0, "terminate_on_collision": False, **fields}
+    env = primer_env.parallel_env(**fields)
+    obs, infos = env.reset(seed=seed)
+    while env.agents:
+        due = [a for a in env.agents if infos[a]["decision_due"]]
+        obs, _, _, _, infos = env.step({a: straight_to_goal(obs[a]) for a in due})
+    metrics = env.metrics()
+    return metrics["collisions_drone_obstacle"], metrics["collisions_stale_track"]
+
+
+def test_stale_track_collisions_are_those_with_an_obstacle_the_camera_lost() -> None:
+    """Seed 3 flies straight into the trefoil with it in view: no collision is stale. With a camera
+    that sees nothing (0.05 m deep) every one is; with perfect knowledge none is."""
+    hits, stale = _straight_flight_collisions(3)
+    assert hits > 0 and stale == 0
+    hits, stale = _straight_flight_collisions(3, fov_depth=0.05)
+    assert hits > 0 and stale == hits
+    hits, stale = _straight_flight_collisions(3, perception="oracle", fov_depth=0.05)
+    assert hits > 0 and stale == 0
