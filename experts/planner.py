@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
 import numpy as np
@@ -16,11 +17,17 @@ class ExpertPlanner:
     wall-clock time to the env (used as the plan's latency in ``latency_mode="measured"``) and
     returns the best trajectory of each successful label. A drone whose label failed gets no
     action and keeps flying its committed plan (then hovers).
+
+    ``solve_statuses`` counts the IPOPT runs of those solves (one per initial guess) by status
+    (``optimal``, ``feasible``, ``infeasible``, ``timeout``, ...; warm-up solves excluded): how
+    often the expert's budget (``max_cpu_time``, ``max_iter``) cut a solve short, which is why its
+    flights change with the machine's speed. Clear it to count anew.
     """
 
     def __init__(self, expert: Expert) -> None:
         self.expert = expert
         self.last_labels: dict[str, Label] = {}
+        self.solve_statuses: Counter[str] = Counter()
 
     def warm_up(self, obs: dict) -> None:
         """Build the NLPs for these observations' shapes now, so that building (seconds, once per
@@ -35,6 +42,7 @@ class ExpertPlanner:
                 continue
             label = self.expert.solve(obs[agent])
             self.last_labels[agent] = label
+            self.solve_statuses.update(label.statuses)
             env.unwrapped.set_compute_time(agent, label.solve_time)
             if label.ok:
                 out[agent] = label.actions[0]

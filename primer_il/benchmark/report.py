@@ -18,10 +18,12 @@ from primer_il.benchmark.suites import SuiteResult
 #: Column headers of the Markdown tables.
 HEADERS = {
     "env": "env", "planner": "planner", "trajs": "trajs", "runs": "runs", "cost": "avg cost",
-    "compute_ms": "compute [ms]", "success": "success [%]", "obst_failure": "obst. failure [%]",
+    "compute_ms": "compute [ms]", "success": "success [%]", "success_lo": "success CI low [%]",
+    "success_hi": "success CI high [%]", "obst_failure": "obst. failure [%]",
     "dyn_failure": "dyn. failure [%]", "travel_time": "travel [s]", "fov_rate": "FOV [%]",
     "max_cont_fov_frames": "max cont. FOV frames", "transl_viol": "transl. viol. [%]",
     "yaw_viol": "yaw viol. [%]", "collisions_dd": "drone-drone coll.", "collisions_do": "drone-obst. coll.",
+    "collisions_stale": "of which stale track",
     "what": "what", "drones": "drones", "obstacles": "obstacles", "median_ms": "median [ms]",
     "ratio": "ratio to PRIMER", "network_selection_ms": "network + selection [ms]", "check_ms": "check [ms]",
     "compute_ms_per_drone": "compute per drone [ms]",

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -24,12 +25,21 @@ import torch
 
 import primer_env
 from primer_env.config import EnvConfig
+from primer_env.core.metrics import STALE_TRACK_AGE
 from primer_il.benchmark.config import PlannerSpec, SuiteSettings
 from primer_il.benchmark.episodes import EpisodeLog
+from primer_il.benchmark.intervals import wilson_interval
 from primer_il.evaluate import build_planner
 from primer_il.evaluation import decision_states, fly
 
 Progress = Callable[[str], None]
+
+SUCCESS_NOTE = (
+    "success CI low / high: the 95 % Wilson score interval of the cell's success rate over its runs "
+    "(with 20 runs, 19 successes give 76-99 %, 20 give 84-100 %). Collisions count colliding "
+    'pair-samples (0.01 s); "of which stale track": drone-obstacle ones where the drone\'s track of '
+    f"that obstacle was more than {STALE_TRACK_AGE} s old (primer_env.core.metrics.STALE_TRACK_AGE)."
+)
 
 
 @dataclass
@@ -56,9 +66,15 @@ def fly_cell(
     if todo:
         planner = build_planner(spec.name, spec.trajs, s.checkpoint, s.precision)
 
+        statuses = getattr(planner, "solve_statuses", None)  # an expert's IPOPT runs by status
+
         def record(seed: int, metrics: dict[str, float], env: Any) -> None:
             times = env.unwrapped.swarm.metrics.compute_times
-            log.add(key, seed, {**metrics, "compute_times_ms": [1e3 * t for t in times]})
+            extra = {}
+            if statuses is not None:
+                extra["solve_statuses"] = dict(statuses)
+                statuses.clear()
+            log.add(key, seed, {**metrics, "compute_times_ms": [1e3 * t for t in times], **extra})
             progress(f"{key} seed {seed}")
 
         torch.set_num_threads(1)
@@ -68,6 +84,74 @@ def fly_cell(
 
 def _pct(episodes: list[dict], key: str) -> float:
     return 100.0 * float(np.mean([e[key] for e in episodes]))
+
+
+def _success(episodes: list[dict]) -> dict[str, float]:
+    """The success rate and its 95 % Wilson interval, in percent (columns ``success``,
+    ``success_lo``, ``success_hi``)."""
+    wins = sum(bool(e["success"]) for e in episodes)
+    low, high = wilson_interval(wins, len(episodes))
+    return {"success": 100.0 * wins / len(episodes), "success_lo": 100.0 * low, "success_hi": 100.0 * high}
+
+
+def _notes(episodes: dict[str, list[dict]]) -> list[str]:
+    """The notes of a flying suite: how to read the success interval, the failed episodes, and
+    how the experts' solves ended."""
+    return [SUCCESS_NOTE, *_failure_notes(episodes), *_solve_notes(episodes)]
+
+
+def _failure_notes(episodes: dict[str, list[dict]], most: int = 5) -> list[str]:
+    """One note per cell with failed episodes: their seeds (up to ``most``) and what ended them."""
+    notes = []
+    for key, eps in episodes.items():
+        failed = [e for e in eps if not e["success"]]
+        if not failed:
+            continue
+        shown = ", ".join(f"{int(e['seed'])} ({_failure_cause(e)})" for e in failed[:most])
+        more = f" and {len(failed) - most} more" if len(failed) > most else ""
+        notes.append(f"{key}: {len(failed)} of {len(eps)} failed: {shown}{more}.")
+    return notes
+
+
+def _solve_notes(episodes: dict[str, list[dict]]) -> list[str]:
+    """One note per expert cell: its IPOPT runs counted by status (cells flown before the count
+    existed, and the student's, get none), then what the counts mean."""
+    notes = []
+    for key, eps in episodes.items():
+        if not eps or any("solve_statuses" not in e for e in eps):
+            continue
+        total: Counter[str] = Counter()
+        for e in eps:
+            total.update(e["solve_statuses"])
+        counts = ", ".join(f"{n} {status}" for status, n in total.most_common())
+        notes.append(
+            f"{key}: {sum(total.values())} IPOPT runs (one per initial guess of each solve): {counts}."
+        )
+    if notes:
+        notes.append(
+            "An IPOPT run ends at the expert's budget (max_cpu_time, max_iter: configs/expert/) as "
+            "timeout or, not converged, as feasible or infeasible: a slower or busier machine "
+            "stops more runs there. Apart from that budget the expert is deterministic on one "
+            "machine, but its flights differ between machines (IPOPT's linear algebra need not "
+            "round alike on another CPU, and the closed loop amplifies any difference): the "
+            "expert rows are this machine's."
+        )
+    return notes
+
+
+def _failure_cause(episode: dict) -> str:
+    causes = []
+    if episode["collisions_drone_obstacle"] > 0:
+        stale = episode.get("collisions_stale_track", 0.0)  # absent in runs flown before it existed
+        causes.append("drone-obstacle collision" + (", stale track" if stale > 0 else ""))
+    if episode["collisions_drone_drone"] > 0:
+        causes.append("drone-drone collision")
+    return " and ".join(causes) or "not arrived in time"
+
+
+def _stale(episodes: list[dict]) -> float:
+    """Stale-track collisions of a cell (NaN, shown "-", for episodes flown before the metric)."""
+    return float(np.sum([e.get("collisions_stale_track", np.nan) for e in episodes]))
 
 
 def _compute_ms(episodes: list[dict]) -> float:
@@ -108,16 +192,16 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
             "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
             "cost": float(np.mean([e["cost"] for e in eps])),
             "compute_ms": _compute_ms(eps),
-            "success": _pct(eps, "success"),
+            **_success(eps),
             "obst_failure": 100.0 * float(np.mean([e["collisions_drone_obstacle"] > 0 for e in eps])),
             "dyn_failure": 100.0 * float(np.mean(
                 [e["transl_violation_rate"] > 0 or e["yaw_violation_rate"] > 0 for e in eps]
             )),
             "travel_time": float(np.mean([e["travel_time"] for e in eps])),
         })  # fmt: skip
-    columns = ["planner", "trajs", "runs", "cost", "compute_ms", "success", "obst_failure", "dyn_failure",
-               "travel_time"]  # fmt: skip
-    return SuiteResult(columns, rows, episodes, _samples(episodes))
+    columns = ["planner", "trajs", "runs", "cost", "compute_ms", "success", "success_lo", "success_hi",
+               "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 
 
 def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
@@ -130,7 +214,7 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
         rows.append({
             "env": label, "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
             "compute_ms": _compute_ms(eps),
-            "success": _pct(eps, "success"),
+            **_success(eps),
             "travel_time": float(np.mean([e["travel_time"] for e in eps])),
             "fov_rate": _pct(eps, "fov_rate"),
             "max_cont_fov_frames": float(np.mean([e["max_cont_fov_frames"] for e in eps])),
@@ -138,11 +222,12 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
             "yaw_viol": _pct(eps, "yaw_violation_rate"),
             "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
             "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
+            "collisions_stale": _stale(eps),
         })  # fmt: skip
-    columns = ["env", "planner", "trajs", "runs", "compute_ms", "success", "travel_time", "fov_rate",
-               "max_cont_fov_frames", "transl_viol", "yaw_viol", "collisions_dd",
-               "collisions_do"]  # fmt: skip
-    return SuiteResult(columns, rows, episodes, _samples(episodes))
+    columns = ["env", "planner", "trajs", "runs", "compute_ms", "success", "success_lo", "success_hi",
+               "travel_time", "fov_rate", "max_cont_fov_frames", "transl_viol", "yaw_viol",
+               "collisions_dd", "collisions_do", "collisions_stale"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 
 
 def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
@@ -177,7 +262,7 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                      "check_ms": nan})  # fmt: skip
     for n in s.batch_drones:
         per_drone, check = _swarm_step_times(s, n)
-        rows.append({"what": "PRIMER full step per drone (batched network + selection + check)",
+        rows.append({"what": "PRIMER full step per drone (network + selection + check)",
                      "drones": n, "median_ms": per_drone + check, "ratio": nan,
                      "network_selection_ms": per_drone, "check_ms": check})  # fmt: skip
         progress(f"swarm of {n}")
@@ -225,15 +310,17 @@ def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                 rows.append({
                     "planner": spec.label, "drones": n, "obstacles": m, "runs": len(eps),
                     "compute_ms_per_drone": _compute_ms(eps),
-                    "success": _pct(eps, "success"),
+                    **_success(eps),
                     "travel_time": float(np.mean([e["travel_time"] for e in eps])),
                     "cost": float(np.mean([e["cost"] for e in eps])),
                     "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
                     "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
+                    "collisions_stale": _stale(eps),
                 })  # fmt: skip
-    columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "travel_time",
-               "cost", "collisions_dd", "collisions_do"]  # fmt: skip
-    return SuiteResult(columns, rows, episodes, _samples(episodes))
+    columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "success_lo",
+               "success_hi", "travel_time", "cost", "collisions_dd", "collisions_do",
+               "collisions_stale"]  # fmt: skip
+    return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 
 
 SUITES: dict[str, Callable[[SuiteSettings, EpisodeLog, Progress], SuiteResult]] = {

@@ -10,9 +10,11 @@ import pytest
 # Columns and their valid ranges (None: no bound on that side).
 RANGES = {
     "runs": (1, None), "cost": (None, None), "compute_ms": (0, None), "success": (0, 100),
+    "success_lo": (0, 100), "success_hi": (0, 100),
     "obst_failure": (0, 100), "dyn_failure": (0, 100), "travel_time": (0, None), "fov_rate": (0, 100),
     "max_cont_fov_frames": (0, None), "transl_viol": (0, 100), "yaw_viol": (0, 100),
-    "collisions_dd": (0, None), "collisions_do": (0, None), "median_ms": (0, None),
+    "collisions_dd": (0, None), "collisions_do": (0, None),
+    "collisions_stale": (0, None), "median_ms": (0, None),
     "network_selection_ms": (0, None), "check_ms": (0, None), "compute_ms_per_drone": (0, None),
     "drones": (1, None), "obstacles": (1, None), "trajs": (1, 6),
 }  # fmt: skip
@@ -53,11 +55,23 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
             lo, hi = RANGES.get(col, (None, None))
             assert lo is None or val >= lo, (col, val)
             assert hi is None or val <= hi, (col, val)
+    for row in data["rows"]:
+        if "success" in row:
+            assert row["success_lo"] <= row["success"] <= row["success_hi"], row
+        if "collisions_stale" in row:
+            assert row["collisions_stale"] <= row["collisions_do"], row
     header = (out / "results.csv").read_text().splitlines()[0].split(",")
     assert header == data["columns"]
     assert list(out.glob("*.png")), "no figure"
     if suite in ("paper_single", "paper_multi"):
         assert "The paper's" in (out / "results.md").read_text()
+    if suite != "speed":
+        assert "Wilson score interval" in (out / "results.md").read_text()
+    if suite == "paper_single":  # the expert's IPOPT runs are counted per episode, the student's not
+        for key, eps in data["episodes"].items():
+            counted = [sum(e.get("solve_statuses", {}).values()) for e in eps]
+            assert all(n > 0 for n in counted) if "PARM" in key else not any(counted), (key, counted)
+        assert "IPOPT runs (one per initial guess" in (out / "results.md").read_text()
 
 
 def test_a_rerun_in_the_same_directory_flies_nothing_again(tmp_path):

@@ -1,0 +1,44 @@
+"""The notes that name each cell's failed episodes and what ended them, and count the experts' solves."""
+
+from primer_il.benchmark.suites import _failure_notes, _solve_notes
+
+
+def _episode(seed, success, obstacle=0.0, stale=0.0, drone=0.0):
+    return {"seed": float(seed), "success": float(success), "collisions_drone_obstacle": obstacle,
+            "collisions_stale_track": stale, "collisions_drone_drone": drone}  # fmt: skip
+
+
+def test_each_failed_episode_is_named_with_its_cause():
+    cell = [_episode(1, True), _episode(2, False, obstacle=5, stale=5), _episode(3, False, obstacle=2),
+            _episode(4, False, drone=1), _episode(5, False)]  # fmt: skip
+    (note,) = _failure_notes({"cell": cell})
+    assert note == (
+        "cell: 4 of 5 failed: 2 (drone-obstacle collision, stale track), 3 (drone-obstacle collision), "
+        "4 (drone-drone collision), 5 (not arrived in time)."
+    )
+
+
+def test_cells_without_failures_get_no_note_and_long_lists_are_cut():
+    cells = {"clean": [_episode(1, True)], "bad": [_episode(s, False) for s in range(8)]}
+    (note,) = _failure_notes(cells, most=3)
+    assert note.startswith("bad: 8 of 8 failed: 0 (not arrived in time), 1 ")
+    assert note.endswith("2 (not arrived in time) and 5 more.")
+
+
+def test_episodes_flown_before_the_stale_metric_are_not_called_stale():
+    old = {"seed": 7.0, "success": 0.0, "collisions_drone_obstacle": 3.0, "collisions_drone_drone": 0.0}
+    (note,) = _failure_notes({"cell": [old]})
+    assert "7 (drone-obstacle collision)." in note
+
+
+def test_expert_cells_get_their_ipopt_runs_counted_by_status():
+    eps = [{**_episode(1, True), "solve_statuses": {"optimal": 9, "timeout": 1}},
+           {**_episode(2, True), "solve_statuses": {"optimal": 4, "feasible": 2}}]  # fmt: skip
+    student = [_episode(1, True), _episode(2, True)]
+    notes = _solve_notes({"PARM* x1": eps, "PRIMER x6": student})
+    assert (
+        notes[0]
+        == "PARM* x1: 16 IPOPT runs (one per initial guess of each solve): 13 optimal, 2 feasible, 1 timeout."
+    )
+    assert len(notes) == 2 and "max_cpu_time" in notes[1]
+    assert _solve_notes({"PRIMER x6": student}) == []
