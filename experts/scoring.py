@@ -17,6 +17,8 @@ from numba import njit
 #: Relative excess over a limit below which a sample is not a violation: the solver's constraint
 #: tolerance (the expert's solutions sit on their limits, within about 1e-7).
 LIMIT_TOL = 1e-6
+#: Margin (m) of the slots' reach boxes, far above the rounding of a convex combination.
+_REACH_TOL = 1e-6
 
 
 @njit(cache=True, fastmath=False)
@@ -33,6 +35,16 @@ def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - c
         w = mat[0, j] + u * (mat[1, j] + u * (mat[2, j] + u * mat[3, j]))
         for c in range(3):
             out[c] += w * ctrl[slot, seg + j, c]
+
+
+@njit(cache=True, fastmath=False)
+def _box(points, lo, hi):  # pragma: no cover - compiled
+    """Per axis, the least and greatest of ``points`` ``(r, 3)``, written into ``lo`` and ``hi``."""
+    for ax in range(3):
+        lo[ax] = hi[ax] = points[0, ax]
+        for r in range(1, points.shape[0]):
+            lo[ax] = min(lo[ax], points[r, ax])
+            hi[ax] = max(hi[ax], points[r, ax])
 
 
 @njit(cache=True, fastmath=False)
@@ -71,6 +83,21 @@ def score_candidates(
     deriv = np.zeros((4, 3))
     centre = np.zeros(3)
     exponents = (1.0, 1.0 / 2.0, 1.0 / 3.0)
+    # Each slot's reach: the box of its control points (the convex hull holds the whole spline,
+    # held end included) grown by its inflated half size. A candidate whose control points' box
+    # misses it cannot overlap that slot at any sample, so the slot's centre is not evaluated for
+    # the collision (obstacles still feed the FOV term). The result is the same, bit for bit:
+    # the skipped terms are those that would not have been added.
+    reach_lo = np.empty((n, 3))
+    reach_hi = np.empty((n, 3))
+    for o in range(n):
+        _box(slot_ctrl[o], reach_lo[o], reach_hi[o])
+        for ax in range(3):
+            reach_lo[o, ax] = reach_lo[o, ax] - slot_half[o, ax] - _REACH_TOL
+            reach_hi[o, ax] = reach_hi[o, ax] + slot_half[o, ax] + _REACH_TOL
+    near = np.zeros(n, dtype=np.bool_)
+    box_lo = np.empty(3)  # the candidate's control points' box
+    box_hi = np.empty(3)
     for c in range(k):
         T = t_min + (actions[c, 21] + 1.0) * 0.5 * (t_max - t_min)
         # Control points (the layout of primer_env.core.trajectory): three from the start state,
@@ -81,6 +108,13 @@ def score_candidates(
                 pos[r, ax] = pos_start_inv[r, 1] * rhs1 + pos_start_inv[r, 2] * rhs2
             for r in range(3, num_pos):
                 pos[r, ax] = actions[c, 3 * (min(r, 7) - 3) + ax] * pos_scale
+        _box(pos, box_lo, box_hi)
+        for o in range(n):
+            near[o] = True
+            for ax in range(3):
+                if box_hi[ax] < reach_lo[o, ax] or box_lo[ax] > reach_hi[o, ax]:
+                    near[o] = False
+                    break
         for r in range(2):
             yaw[r] = yaw_start_inv[r, 1] * start[6] * T
         for r in range(2, num_yaw):
@@ -140,12 +174,16 @@ def score_candidates(
             # One pass over the slots: each centre feeds the FOV term (obstacles) and the collision.
             rate = 0.0
             for o in range(n):
+                if o >= num_obstacles and not near[o]:
+                    continue
                 _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
                 if o < num_obstacles:
                     rx, ry, rz = centre[0] - px, centre[1] - py, centre[2] - pz
                     dist = max(np.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
                     f = cos_half_fov - (rx * ex + ry * ey + rz * ez) / dist
                     rate += f * f * f
+                    if not near[o]:
+                        continue
                 depth = min(
                     slot_half[o, 0] - abs(px - centre[0]),
                     slot_half[o, 1] - abs(py - centre[1]),

@@ -65,6 +65,8 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         ("single_trefoil", {}),
         ("random", {"num_drones": 3, "num_obstacles": 3}),
         ("position_exchange", {"num_drones": 3}),
+        # Many agents, most beyond the candidates' reach (the kernel skips those) and one aimed at.
+        ("position_exchange", {"num_drones": 16, "radius": 4.0}),
     ],
 )
 def test_the_kernel_matches_the_reference(scenario, kwargs):
@@ -75,6 +77,8 @@ def test_the_kernel_matches_the_reference(scenario, kwargs):
         actions = np.clip(rng.normal(0.0, 0.4, (8, 22)), -1.0, 1.0)
         if agent_obs["obstacles_mask"][0]:  # one candidate through the nearest obstacle's centre
             actions[0, :15] = np.tile(agent_obs["obstacles"][0, :3], 5)
+        if agent_obs["agents_mask"][0]:  # and one through the first agent's
+            actions[1, :15] = np.tile(agent_obs["agents"][0, :3], 5)
         got = evaluate(agent_obs, actions, CFG)
         want = reference(agent_obs, actions, CFG)
         for key in ("cost", "collision", "violation"):
