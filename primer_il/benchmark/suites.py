@@ -149,9 +149,14 @@ def _failure_cause(episode: dict) -> str:
     return " and ".join(causes) or "not arrived in time"
 
 
-def _stale(episodes: list[dict]) -> float:
-    """Stale-track collisions of a cell (NaN, shown "-", for episodes flown before the metric)."""
-    return float(np.sum([e.get("collisions_stale_track", np.nan) for e in episodes]))
+def _collisions(episodes: list[dict]) -> dict[str, float]:
+    """A cell's colliding pair-samples: drone-drone, drone-obstacle, and of those the stale-track
+    ones (NaN, shown "-", for episodes flown before that metric existed)."""
+    return {
+        "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in episodes])),
+        "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in episodes])),
+        "collisions_stale": float(np.sum([e.get("collisions_stale_track", np.nan) for e in episodes])),
+    }
 
 
 def _compute_ms(episodes: list[dict]) -> float:
@@ -220,9 +225,7 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
             "max_cont_fov_frames": float(np.mean([e["max_cont_fov_frames"] for e in eps])),
             "transl_viol": _pct(eps, "transl_violation_rate"),
             "yaw_viol": _pct(eps, "yaw_violation_rate"),
-            "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
-            "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
-            "collisions_stale": _stale(eps),
+            **_collisions(eps),
         })  # fmt: skip
     columns = ["env", "planner", "trajs", "runs", "compute_ms", "success", "success_lo", "success_hi",
                "travel_time", "fov_rate", "max_cont_fov_frames", "transl_viol", "yaw_viol",
@@ -313,9 +316,7 @@ def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                     **_success(eps),
                     "travel_time": float(np.mean([e["travel_time"] for e in eps])),
                     "cost": float(np.mean([e["cost"] for e in eps])),
-                    "collisions_dd": float(np.sum([e["collisions_drone_drone"] for e in eps])),
-                    "collisions_do": float(np.sum([e["collisions_drone_obstacle"] for e in eps])),
-                    "collisions_stale": _stale(eps),
+                    **_collisions(eps),
                 })  # fmt: skip
     columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "success_lo",
                "success_hi", "travel_time", "cost", "collisions_dd", "collisions_do",

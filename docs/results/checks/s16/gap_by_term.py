@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -20,7 +21,7 @@ TERMS = ("cost", "cost_final", "cost_time", "cost_fov", "cost_yaw")
 
 
 def _cells(path: str) -> tuple[list[dict], list[dict]]:
-    episodes = json.loads(open(path).read())["episodes"]
+    episodes = json.loads(Path(path).read_text())["episodes"]
     (parm,) = [v for k, v in episodes.items() if "PARM*" in k]
     (primer,) = [v for k, v in episodes.items() if "PRIMER" in k]
     return parm, primer
