@@ -128,6 +128,7 @@ class EnvConfig:
             "j_max",
             "yaw_rate_max",
             "goal_tolerance",
+            "lookahead_max",
         )
         _non_negative(
             self,
@@ -140,7 +141,14 @@ class EnvConfig:
             "loc_error_sigma",
             "loc_error_bound",
         )
-        if not isinstance(self.backoff_steps, int) or self.backoff_steps < 0:
+        for name in ("deconfliction", "share_obstacles", "terminate_on_collision"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if (
+            not isinstance(self.backoff_steps, int)
+            or isinstance(self.backoff_steps, bool)
+            or self.backoff_steps < 0
+        ):
             raise ValueError(f"backoff_steps must be an integer >= 0, got {self.backoff_steps!r}")
         for name in ("num_drones", "num_obstacles", "max_obstacles", "max_agents", "max_cycles"):
             val = getattr(self, name)
@@ -154,8 +162,9 @@ class EnvConfig:
             val = getattr(self, name)
             if val is not None and val < 1:
                 raise ValueError(f"{name} must be >= 1 or None, got {val}")
+        _finite(self, "detection_rate")
         every = 1.0 / (self.detection_rate * self.sim_dt) if self.detection_rate > 0 else 0.0
-        if self.detection_rate <= 0 or abs(every - round(every)) > 1e-9:
+        if self.detection_rate <= 0 or abs(every - round(every)) > 1e-9 or round(every) < 1:
             raise ValueError(
                 f"detection_rate must be > 0 Hz with 1/(detection_rate * sim_dt) a whole number, "
                 f"got {self.detection_rate}"

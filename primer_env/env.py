@@ -74,7 +74,8 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
     ## Episode End
 
     *Termination* (all drones at once) when every drone has arrived (within ``goal_tolerance``
-    of its goal, its plan ending there too) or, with ``terminate_on_collision``, at any collision.
+    of its goal, its plan ending there too; a plan it still had in flight is dropped,
+    ``plan_status`` = ``ABANDONED``) or, with ``terminate_on_collision``, at any collision.
     *Truncation* at ``max_time`` seconds or after ``max_cycles`` steps. Every drone stays in
     ``agents`` until the episode ends (an arrived drone hovers and still counts as an obstacle).
 
@@ -99,6 +100,10 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
     ## Version History
 
     * v0: initial release.
+    * v0, 2026-12-19 (results before this differ; the id is kept as nothing is released yet):
+      event times matched to the simulation steps (a replanning cycle had taken one step too many
+      about half the time), an arrived drone drops its plan in flight, a refused measured-latency
+      step changes nothing.
     """
 
     metadata = {
@@ -173,21 +178,19 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         if unknown:
             raise ValueError(f"actions has unknown agent(s) {unknown}; accepted: {self.agents}")
         checked = {a: validate_action(act, f"actions[{a!r}]") for a, act in actions.items()}
-        for agent, action in checked.items():
-            i = self._index[agent]
-            if not swarm.due[i]:
-                continue
+        acting = {a: act for a, act in checked.items() if swarm.due[self._index[a]]}
+        if cfg.latency_mode == "measured":
+            # Checked before any submit, so that a rejected step changes nothing and can be retried.
+            untimed = [a for a in acting if a not in self._pending_times]
+            if untimed:
+                raise ValueError(
+                    f"latency_mode='measured' needs set_compute_time(agent, seconds) before step() "
+                    f"for every decision-due drone that acts; missing for {untimed}"
+                )
+        for agent, action in acting.items():
             reported = self._pending_times.get(agent)
-            if cfg.latency_mode == "measured":
-                if reported is None:
-                    raise ValueError(
-                        f"latency_mode='measured' needs set_compute_time({agent!r}, seconds) "
-                        "before step() for every decision-due drone that acts"
-                    )
-                latency = reported
-            else:
-                latency = cfg.compute_latency
-            swarm.submit(i, action, latency, reported)
+            latency = reported if cfg.latency_mode == "measured" else cfg.compute_latency
+            swarm.submit(self._index[agent], action, latency, reported)
         if cfg.latency_mode == "measured":
             for agent, seconds in self._pending_times.items():
                 if agent not in checked:  # a reported attempt without a trajectory: a failed plan

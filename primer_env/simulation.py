@@ -23,7 +23,7 @@ from primer_env.config import EnvConfig
 from primer_env.core.camera import Camera, attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
-from primer_env.core.deconfliction import Deconflictor, PlanStatus
+from primer_env.core.deconfliction import EVENT_TOL, Deconflictor, PlanStatus
 from primer_env.core.metrics import STALE_TRACK_AGE, DynamicLimits, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
@@ -326,23 +326,24 @@ class Swarm:
         bus, decon = self.bus, self.decon
         t_next = self._next_event()
         for tk in ts.tolist():  # Python floats: cheaper to compare than numpy scalars
-            if t_next > tk:
+            due = tk + EVENT_TOL
+            if t_next > due:
                 continue
             # Drone by drone, delivering in between: a zero-delay message sent by one drone is
             # seen by the next one within the same simulation step.
             for i, d in enumerate(decon):
-                if bus.next_arrival() <= tk:
+                if bus.next_arrival() <= due:
                     self._deliver(tk)
-                if d.next_event_time() <= tk:
+                if d.next_event_time() <= due:
                     status = d.advance(tk, bus)
                     if status is not None:
                         self._set_status(i, status)
-            if bus.next_arrival() <= tk:
+            if bus.next_arrival() <= due:
                 self._deliver(tk)
             t_next = self._next_event()
 
     def _deliver(self, t: float) -> None:
-        for receiver, msg in self.bus.pop_due(t):
+        for receiver, msg in self.bus.pop_due(t + EVENT_TOL):
             if msg.kind == "trajectory":
                 status = self.decon[receiver].receive(msg, t, self.bus)
                 if status is not None:
@@ -407,6 +408,8 @@ class Swarm:
         for i in np.nonzero(near & plan_ok)[0]:
             self.arrived[i] = now[i] = True
             self.metrics.record_arrival(int(i), float(ts[np.argmax(close[:, i])]))
+            if self.decon[i].abandon(float(ts[-1]), self.bus) is not None:
+                self.last_status[i] = int(PlanStatus.ABANDONED)
         return now
 
     # -- observation -------------------------------------------------------------------------

@@ -45,6 +45,12 @@ from primer_env.core.collision import (
 from primer_env.core.comm import Message, MessageBus
 from primer_env.core.trajectory import Plan, Trajectory
 
+#: Tolerance (s) of the event-time tests. Event times are sums of floats (decision time + latency,
+#: then + delta_max) while the simulation's substep times come from integer counters, so an event
+#: due exactly at a substep can land 1e-17 s after it; without the tolerance it would be handled
+#: one substep late, and a plan committing at the end of a step would cost its drone a step.
+EVENT_TOL = 1e-9
+
 
 class PlanStatus(IntEnum):
     """Outcome of a drone's latest replanning cycle (numeric in the env's infos)."""
@@ -56,6 +62,7 @@ class PlanStatus(IntEnum):
     CONFLICT = 4  #: reverted: conflicts with another drone's trajectory
     LATE = 5  #: discarded: not committed before the drone passed A
     FAILED = 6  #: the planner spent its compute time and returned no trajectory (measured latency)
+    ABANDONED = 7  #: dropped in flight: the drone arrived on its committed plan meanwhile
 
 
 @dataclass(frozen=True)
@@ -130,6 +137,16 @@ class Deconflictor:
         self.status = PlanStatus.COMPUTING
         self.submitted += 1
 
+    def abandon(self, t: float, bus: MessageBus) -> PlanStatus | None:
+        """Drop the plan in flight at ``t`` (a published candidate is reverted, so the others stop
+        avoiding it); ``ABANDONED``, or ``None`` when there was none. A drone that has arrived on
+        its committed plan stops planning, and a plan it had in flight must not fly it away."""
+        if self.status == PlanStatus.COMPUTING:
+            return self._finish(PlanStatus.ABANDONED, t)
+        if self.status == PlanStatus.DELAY_CHECK:
+            return self._revert(t, bus, PlanStatus.ABANDONED)
+        return None
+
     # -- events ------------------------------------------------------------------------------
     def receive(self, msg: Message, t: float, bus: MessageBus) -> PlanStatus | None:
         """Store a trajectory message arriving at ``t``; during the delay check, test it.
@@ -145,8 +162,8 @@ class Deconflictor:
 
     def advance(self, t: float, bus: MessageBus) -> PlanStatus | None:
         """Run the timers at time ``t``; returns the final status if the cycle ended now."""
-        if self.status == PlanStatus.COMPUTING and t >= self._t_avail:
-            if t > self._t_a:
+        if self.status == PlanStatus.COMPUTING and t >= self._t_avail - EVENT_TOL:
+            if t > self._t_a + EVENT_TOL:
                 return self._finish(PlanStatus.LATE, t)
             self._candidate = self.committed.then(self._new, self._t_a, self._t_decision)
             if not self.enabled:
@@ -159,8 +176,8 @@ class Deconflictor:
             self.status = PlanStatus.DELAY_CHECK
             self._t_commit = t + self.delta_max
             self._broadcast(t, bus, self._candidate)
-        if self.status == PlanStatus.DELAY_CHECK and t >= self._t_commit:
-            if t > self._t_a:
+        if self.status == PlanStatus.DELAY_CHECK and t >= self._t_commit - EVENT_TOL:
+            if t > self._t_a + EVENT_TOL:
                 return self._revert(t, bus, PlanStatus.LATE)
             return self._commit(t, bus)
         return None

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -213,6 +214,14 @@ class Trajectory:
     t0: float = 0.0
 
     def __post_init__(self) -> None:
+        if np.shape(self.pos_ctrl) != (NUM_POS_CTRL, 3):
+            raise ValueError(f"pos_ctrl must have shape ({NUM_POS_CTRL}, 3), got {np.shape(self.pos_ctrl)}")
+        if np.shape(self.yaw_ctrl) != (NUM_YAW_CTRL,):
+            raise ValueError(f"yaw_ctrl must have shape ({NUM_YAW_CTRL},), got {np.shape(self.yaw_ctrl)}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration must be a finite number > 0 s, got {self.duration!r}")
+        if not math.isfinite(self.t0):
+            raise ValueError(f"t0 must be a finite time in s, got {self.t0!r}")
         ctrl = np.zeros((NUM_POS_CTRL + NUM_YAW_CTRL, 4))
         ctrl[:NUM_POS_CTRL, :3] = self.pos_ctrl
         ctrl[NUM_POS_CTRL:, 3] = self.yaw_ctrl

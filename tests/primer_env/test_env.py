@@ -164,6 +164,79 @@ def test_measured_latency_requires_reported_time() -> None:
         env.step({"drone_0": np.zeros(22)})
 
 
+def test_a_step_refused_for_a_missing_compute_time_changes_nothing() -> None:
+    env = primer_env.parallel_env(num_drones=3, num_obstacles=0, latency_mode="measured", backoff_steps=0)
+    env.reset(seed=0)
+    env.set_compute_time("drone_0", 0.05)  # drone_1 and drone_2 lack theirs
+    with pytest.raises(ValueError, match=r"missing for \['drone_1', 'drone_2'\]"):
+        env.step({a: np.zeros(22) for a in env.agents})
+    assert env.swarm.t == 0.0 and not any(d.busy for d in env.swarm.decon)
+    for agent in ("drone_1", "drone_2"):
+        env.set_compute_time(agent, 0.05)
+    env.step({a: np.zeros(22) for a in env.agents})  # the corrected retry goes through
+    assert [d.submitted for d in env.swarm.decon] == [1, 1, 1]
+
+
+@pytest.mark.parametrize(("latency", "delta_max"), [(0.05, 0.05), (0.03, 0.07), (0.1, 0.0), (0.15, 0.05)])
+def test_a_replanning_cycle_takes_its_whole_steps_exactly(latency: float, delta_max: float) -> None:
+    """Event times are float sums (decision + latency + delta_max) compared with substep times
+    from integer counters: a commit due at the end of a step happens in that step, so the drone
+    is due again at the next one, and a commit exactly at the replanning point A is not late."""
+    cycle = math.ceil((latency + delta_max) / 0.1 - 1e-9) or 1  # env steps from decision to decision
+    timing = {
+        "compute_latency": latency,
+        "delta_max": delta_max,
+        "lookahead_factor": 1.0,
+        "lookahead_min": 0.0,
+    }
+    env = primer_env.parallel_env(num_drones=1, num_obstacles=0, backoff_steps=0, max_time=30.0, **timing)
+    env.reset(seed=0)
+    due_steps = []
+    for k in range(60):
+        if env.swarm.due[0]:
+            due_steps.append(k)
+        env.step({"drone_0": np.r_[np.zeros(21), 1.0]})  # hold position, the longest duration
+    assert set(np.diff(due_steps)) == {cycle}, np.diff(due_steps)
+    assert env.metrics()["plans_late"] == 0
+
+
+def test_a_drone_that_arrives_drops_the_plan_it_had_in_flight() -> None:
+    """Arrival on the committed plan ends the drone's planning: a plan still computing or in its
+    delay check must not commit afterwards and fly the arrived drone away from its goal."""
+    from primer_env.core.trajectory import action_from_duration, yaw_rotation
+
+    env = primer_env.parallel_env(scenario="random", num_drones=2, num_obstacles=0, compute_latency=0.4,
+                                  backoff_steps=0, max_time=30.0)  # fmt: skip
+    env.reset(seed=3)
+    swarm = env.swarm
+
+    def towards(i: int, target: np.ndarray, duration: float) -> np.ndarray:
+        ctx = swarm.contexts[i]
+        action = np.zeros(22)
+        action[:15] = np.tile((target - ctx.state.p) @ yaw_rotation(ctx.state.yaw) / 25.0, 5)
+        action[21] = action_from_duration(duration)
+        return action
+
+    goal, sent_away = swarm.goals[0], False
+    for k in range(300):
+        actions = {}
+        if swarm.due[0] and not swarm.arrived[0]:
+            if k == 0:
+                actions["drone_0"] = towards(0, goal, 5.0)
+            elif not sent_away and np.linalg.norm(swarm.true_pos[0] - goal) < 1.2:
+                away = goal + np.array([0.0, 3.0, 0.0])
+                actions["drone_0"] = towards(0, away, 3.0)  # still in flight when the drone arrives
+                sent_away = True
+        if swarm.due[1] and k > 100:
+            actions["drone_1"] = towards(1, swarm.goals[1], 5.0)
+        env.step(actions)
+        if not env.agents:
+            break
+    assert sent_away and swarm.arrived.all()
+    assert np.linalg.norm(swarm.true_pos[0] - goal) < 0.5
+    assert env.metrics()["success"] == 1.0
+
+
 def test_pickle_roundtrip() -> None:
     env = pickle.loads(pickle.dumps(primer_env.parallel_env(num_drones=2)))
     obs, _ = env.reset(seed=0)
@@ -198,6 +271,13 @@ def test_rgb_render_shows_a_frame() -> None:
         ({"colour": "red"}, "colour"),
         ({"render_mode": "ascii"}, "render_mode"),
         ({"scenario": "single_trefoil", "num_drones": 2}, "single_trefoil"),
+        ({"lookahead_max": float("nan")}, "lookahead_max"),
+        ({"detection_rate": 1e12}, "detection_rate"),
+        ({"detection_rate": float("inf")}, "detection_rate"),
+        ({"deconfliction": "no"}, "deconfliction"),
+        ({"share_obstacles": "false"}, "share_obstacles"),
+        ({"terminate_on_collision": None}, "terminate_on_collision"),
+        ({"backoff_steps": True}, "backoff_steps"),
     ],
 )
 def test_bad_constructor_arguments(kwargs: dict, field: str) -> None:
