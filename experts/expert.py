@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -94,6 +95,11 @@ class Expert:
             scene = scene_from_observation(obs)
         except ValueError as exc:
             return Label.failure("error", str(exc), started)
+        # The observation clips the goal to GOAL_SCALE (10 m); a smaller planning radius clips it
+        # further (DESIGN section 9: G is the goal clipped to the planning radius).
+        dist = float(np.linalg.norm(scene.goal))
+        if dist > self.cfg.planning_radius:
+            scene = dataclasses.replace(scene, goal=scene.goal * (self.cfg.planning_radius / dist))
         try:
             return self._solve_scene(scene, started)
         except Exception as exc:  # a solver failure must not kill a labeling pool
@@ -116,7 +122,7 @@ class Expert:
         cfg = self.cfg
         nlp = self.nlp(*scene.shape)
         ctrl, half, speed = self.slot_data(scene)
-        total_t = total_time_guess(scene.goal, cfg.limits.v, cfg.limits.a, cfg.time_factor)
+        total_t = total_time_guess(scene.goal, scene.start.v, cfg.limits.v, cfg.limits.a, cfg.time_factor)
         yaw = yaw_guess(scene.obstacle_ctrl, scene.goal)
         # Rank the candidate paths: those reaching farthest toward the goal first, among them the
         # clearest of the slots (the role of the original's graph search), then the shortest; the
@@ -132,12 +138,16 @@ class Expert:
         candidates.sort(key=lambda c: c[:3])
         found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
-        # Solve in rank order until num_trajs solutions, trying a few more guesses when some fail;
-        # if all of those fail, the clearest remaining guess gets one last try.
+        # Solve in rank order until num_trajs converged solutions, trying a few more guesses when
+        # some fail; if all of those fail, the clearest remaining guess gets one last try. A solve
+        # cut short by the iteration budget whose iterate meets every constraint ("feasible") is
+        # kept, but does not stop the search: such iterates were seen at 60-500x the cost of the
+        # next guess's converged solution (from rest, where the straight guess can stall).
         budget = cfg.num_trajs + cfg.extra_guesses
         order = candidates[:budget] + sorted(candidates[budget:], key=lambda c: (c[1], c[0]))[:1]
         for tried, (*_, free, planes) in enumerate(order):
-            if len(found) >= cfg.num_trajs or (tried >= budget and found):
+            converged = sum(status == "optimal" for *_, status in found)
+            if converged >= cfg.num_trajs or (tried >= budget and found):
                 break
             x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
             if nlp.star:  # T and the planes are decision variables: the guess starts them

@@ -27,10 +27,37 @@ def min_time(distance: float, v_max: float, a_max: float) -> float:
     return distance / v_max + v_max / a_max
 
 
-def total_time_guess(goal: FloatArray, v_max: float, a_max: float, factor: float) -> float:
-    """``factor`` x the double-integrator minimum time to the goal, within [T_MIN, T_MAX]."""
-    per_axis = max(min_time(abs(float(g)), v_max, a_max) for g in goal)  # per-axis limits
-    return float(np.clip(factor * per_axis, T_MIN, T_MAX))
+def min_time_from(distance: float, v0: float, v_max: float, a_max: float) -> float:
+    """Minimum time of a double integrator from speed ``v0`` (toward the target when positive)
+    to rest ``distance`` >= 0 ahead, within ``|v| <= v_max`` and ``|a| <= a_max``."""
+    v0 = float(np.clip(v0, -v_max, v_max))  # the limits hold at the start already, up to rounding
+    stop = v0 * abs(v0) / (2.0 * a_max)  # signed distance covered while braking to rest
+    if stop > distance:  # too fast to stop in time: brake, then come back rest to rest
+        return v0 / a_max + min_time(stop - distance, v_max, a_max)
+    peak = np.sqrt(a_max * distance + 0.5 * v0 * v0)  # accelerate to the peak, then brake
+    if peak <= v_max:
+        return float((2.0 * peak - v0) / a_max)
+    ramps = (v_max * v_max - 0.5 * v0 * v0) / a_max  # distance of both ramps, to and from v_max
+    return float((2.0 * v_max - v0) / a_max + (distance - ramps) / v_max)
+
+
+def total_time_guess(goal: FloatArray, v0: FloatArray, v_max: float, a_max: float, factor: float) -> float:
+    """``factor`` x the double-integrator minimum time from velocity ``v0`` to rest at ``goal``
+    (frame f), within [T_MIN, T_MAX]: PARM's fixed total time.
+
+    The limits are held as the NLP holds them (frame f is rotated by the unobserved yaw): on the
+    horizontal norm and on the vertical component. Horizontally the time is that along the
+    goal's direction or that of undoing the motion across it, whichever is longer.
+    """
+    goal, v0 = np.asarray(goal, float), np.asarray(v0, float)
+    flat = float(np.linalg.norm(goal[:2]))
+    along = goal[:2] / flat if flat > 1e-9 else np.zeros(2)
+    v_along = float(v0[:2] @ along)
+    v_across = float(np.linalg.norm(v0[:2] - v_along * along))
+    vertical = min_time_from(abs(float(goal[2])), float(np.sign(goal[2]) * v0[2]), v_max, a_max)
+    across = min_time_from(0.0, v_across, v_max, a_max)  # stop the motion across, come back
+    needed = max(min_time_from(flat, v_along, v_max, a_max), across, vertical)
+    return float(np.clip(factor * needed, T_MIN, T_MAX))
 
 
 MAX_GUESSES = 11

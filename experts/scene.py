@@ -32,7 +32,7 @@ class Scene:
 
     Attributes:
         start: the flat state at A (position 0, yaw 0).
-        goal: the goal in frame f, clipped to the planning radius.
+        goal: the goal in frame f, as the observation clips it (to GOAL_SCALE, 10 m).
         obstacle_ctrl / obstacle_size: ``(k, 10, 3)`` predicted centres (B-spline over 6 s) and
             ``(k, 3)`` box sizes of the known obstacles.
         agent_ctrl / agent_size: the same for the other drones.
@@ -70,6 +70,10 @@ def scene_from_observation(obs: dict) -> Scene:
     for key, arr in arrays.items():
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"observation['{key}'] has non-finite values")
+        if np.any(np.abs(arr) > 1.0 + 1e-6):  # the env's Box(-1, 1): a scale was not applied
+            raise ValueError(
+                f"observation['{key}'] has values outside [-1, 1] (max |x| {np.abs(arr).max():.3g})"
+            )
     own = arrays["own"]
     start = FlatState(
         np.zeros(3), own[0:3] * VEL_SCALE, own[3:6] * ACC_SCALE, 0.0, float(own[6] * YAW_RATE_SCALE)

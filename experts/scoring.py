@@ -19,6 +19,12 @@ from numba import njit
 LIMIT_TOL = 1e-6
 #: Margin (m) of the slots' reach boxes, far above the rounding of a convex combination.
 _REACH_TOL = 1e-6
+#: Samples of the hover after a candidate's end, up to the prediction horizon: a committed plan is
+#: flown as a hover at its end point (DESIGN section 4), and the expert's NLP keeps that hover
+#: clear of every slot too (its hover planes), so a candidate ending where an obstacle will pass
+#: is a collision. Spaced at most (6 - 0.3) / 12 = 0.475 s apart, no wider than a 6 s candidate's
+#: own samples (0.25 s) by much.
+HOLD_SAMPLES = 12
 
 
 @njit(cache=True, fastmath=False)
@@ -35,6 +41,18 @@ def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - c
         w = mat[0, j] + u * (mat[1, j] + u * (mat[2, j] + u * mat[3, j]))
         for c in range(3):
             out[c] += w * ctrl[slot, seg + j, c]
+
+
+@njit(cache=True, fastmath=False)
+def _penetration(slot_half, slot, px, py, pz, centre):  # pragma: no cover - compiled
+    """How deep the point (px, py, pz) is inside slot ``slot``'s inflated box around ``centre``
+    (the least of the three per-axis depths; 0 outside)."""
+    depth = min(
+        slot_half[slot, 0] - abs(px - centre[0]),
+        slot_half[slot, 1] - abs(py - centre[1]),
+        slot_half[slot, 2] - abs(pz - centre[2]),
+    )
+    return max(depth, 0.0)
 
 
 @njit(cache=True, fastmath=False)
@@ -64,7 +82,7 @@ def score_candidates(
     yaw_start_inv,  # (2, 2) first two yaw control points from (yaw0, yaw_rate0 T)
     layout,  # (4,) T_MIN, T_MAX, POS_SCALE, YAW_SCALE
     limits,  # (4,) v, a, j, yaw rate
-    weights,  # (4,) yaw, final, time, fov
+    weights,  # (5,) yaw, final, time, fov, jerk
     cos_half_fov,
     gravity,
 ):  # pragma: no cover - compiled
@@ -120,6 +138,7 @@ def score_candidates(
         for r in range(2, num_yaw):
             yaw[r] = actions[c, 15 + min(r, 7) - 2] * yaw_scale
         yaw_cost = 0.0
+        jerk_cost = 0.0
         fov_cost = 0.0
         worst = 0.0
         for i in range(m):
@@ -154,6 +173,7 @@ def score_candidates(
                 violation[c] += r - 1.0
             worst = max(worst, r)
             yaw_cost += quad[i] * psi_acc * psi_acc
+            jerk_cost += quad[i] * (deriv[3, 0] ** 2 + deriv[3, 1] ** 2 + deriv[3, 2] ** 2)
             px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]
             ex = ey = ez = 0.0
             if num_obstacles > 0:
@@ -184,17 +204,28 @@ def score_candidates(
                     rate += f * f * f
                     if not near[o]:
                         continue
-                depth = min(
-                    slot_half[o, 0] - abs(px - centre[0]),
-                    slot_half[o, 1] - abs(py - centre[1]),
-                    slot_half[o, 2] - abs(pz - centre[2]),
-                )
-                if depth > 0.0:
-                    collision[c] += depth
+                collision[c] += _penetration(slot_half, o, px, py, pz, centre)
             fov_cost += quad[i] * rate
+        # The hover at p(T) until the horizon (collision only: it adds nothing to the cost).
+        px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]  # deriv holds the last sample now
+        for h in range(1, HOLD_SAMPLES + 1):
+            t = T + (horizon - T) * h / HOLD_SAMPLES
+            if t <= T:
+                break
+            for o in range(n):
+                if not near[o]:
+                    continue
+                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+                collision[c] += _penetration(slot_half, o, px, py, pz, centre)
         final = 0.0
         for ax in range(3):
-            final += (deriv[0, ax] - goal[ax]) ** 2  # deriv holds the last sample now
-        cost[c] = weights[0] * T * yaw_cost + weights[1] * final + weights[2] * T + weights[3] * T * fov_cost
+            final += (deriv[0, ax] - goal[ax]) ** 2
+        cost[c] = (
+            weights[0] * T * yaw_cost
+            + weights[1] * final
+            + weights[2] * T
+            + weights[3] * T * fov_cost
+            + weights[4] * T * jerk_cost
+        )
         peak[c] = worst
     return cost, collision, violation, peak

@@ -5,8 +5,11 @@ needs one rule to choose among them. This module evaluates what the expert optim
 section 9) on samples of each candidate in frame f (the loop over samples is compiled, in
 :mod:`experts.scoring`):
 
-    cost      = c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T + c_fov * int sum_i f_i^3
-    collision = sum over samples and known obstacles / agents of the box penetration depth (m)
+    cost      = c_jerk * int |j|^2 + c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T
+                + c_fov * int sum_i f_i^3
+    collision = sum over samples and known obstacles / agents of the box penetration depth (m),
+                the hover at the end point until the 6 s horizon included (as the expert's NLP
+                keeps it clear: a committed plan is flown as that hover)
     violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
                 (excesses below experts.scoring.LIMIT_TOL, the solver's tolerance, not counted)
 
@@ -182,7 +185,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
             start_inverse(YAW_DEGREE, 1),
             _LAYOUT,
             np.array([lim.v, lim.a, lim.j, lim.yaw_rate], dtype=float),
-            np.array([w.yaw, w.final, w.time, w.fov], dtype=float),
+            np.array([w.yaw, w.final, w.time, w.fov, w.jerk], dtype=float),
             float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
             GRAVITY,
         )

@@ -11,15 +11,15 @@ import pytest
 import primer_env
 from experts.config import ExpertConfig
 from experts.scene import scene_from_observation
-from experts.scoring import LIMIT_TOL
+from experts.scoring import HOLD_SAMPLES, LIMIT_TOL
 from experts.selection import NUM_SAMPLES, PENALTY, evaluate
 from primer_env.core.bspline import BSpline
 from primer_env.core.camera import attitude_from_flat
-from primer_env.core.cost import cos_off_axis, fov_rate
+from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate
 from primer_env.core.trajectory import POS_DEGREE, Trajectory
 from primer_env.observation import HORIZON
 
-CFG = ExpertConfig()
+CFG = ExpertConfig(weights=CostWeights(jerk=0.01))  # every term of the cost on
 
 
 def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np.ndarray]:
@@ -37,6 +37,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         t[-1] *= 1.0 - 1e-13  # Trajectory.sample holds (zero derivatives) from t = T on
         s = traj.sample(t)
         cost = w.yaw * traj.duration * np.sum(weights * s.yaw_acc**2)
+        cost += w.jerk * traj.duration * np.sum(weights * np.sum(s.j**2, axis=1))
         cost += w.final * np.sum((s.p[-1] - scene.goal) ** 2) + w.time * traj.duration
         centres = np.stack([spline(np.minimum(t, HORIZON)) for spline in slots], axis=1) if slots else None
         n_obs = len(scene.obstacle_ctrl)
@@ -48,6 +49,13 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         if slots:
             depth = np.min(half[None] - np.abs(s.p[:, None] - centres), axis=-1)
             collision = float(np.sum(np.maximum(depth, 0.0)))
+            if traj.duration < HORIZON:  # the hover at the end point, HOLD_SAMPLES times up to 6 s
+                held = (
+                    traj.duration + (HORIZON - traj.duration) * np.arange(1, HOLD_SAMPLES + 1) / HOLD_SAMPLES
+                )
+                later = np.stack([spline(held) for spline in slots], axis=1)
+                depth = np.min(half[None] - np.abs(s.p[-1][None, None] - later), axis=-1)
+                collision += float(np.sum(np.maximum(depth, 0.0)))
         # Frame f is rotated by the unobserved yaw: the horizontal norm and the vertical component
         # are held to the per-axis limits (what the expert's NLP bounds).
         excess = [part / limit - 1.0 for x, limit in ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j))

@@ -150,3 +150,45 @@ def test_shrinking_makes_a_copy_that_needs_more_than_t_max_feasible():
     factor = pick.action[:15] @ far[0, :15] / (far[0, :15] @ far[0, :15])
     assert 0.5 < factor < 1.0
     np.testing.assert_allclose(pick.action[:15], factor * far[0, :15], atol=1e-12)
+
+
+def _crossing_obs(x_cross: float) -> dict:
+    """A drone at rest, goal 2 m ahead; a 0.5 m box crossing the x axis at ``x_cross`` at t = 5 s."""
+    from primer_env.core.trajectory import BOX_SCALE, GOAL_SCALE
+    from primer_env.observation import FIT_TIMES, OWN_DIM, fit_ctrl
+
+    own = np.zeros(OWN_DIM)
+    own[7:10] = np.array([2.0, 0.0, 0.0]) / GOAL_SCALE
+    own[10] = 1.0
+    centres = np.array([[x_cross, -5.0 + t, 0.0] for t in FIT_TIMES])
+    obstacles = np.zeros((1, 33))
+    obstacles[0, :30] = (fit_ctrl(centres) / POS_SCALE).ravel()
+    obstacles[0, 30:] = 0.5 / BOX_SCALE
+    return {"own": own, "obstacles": obstacles, "obstacles_mask": np.ones(1),
+            "agents": np.zeros((1, 33)), "agents_mask": np.zeros(1)}  # fmt: skip
+
+
+def test_the_hover_after_the_end_is_kept_clear_of_obstacles():
+    from primer_env.core.trajectory import action_from_duration
+
+    straight = np.zeros(22)  # to the goal in 2.5 s, then hovering there: the box arrives at 5 s
+    straight[0:15:3] = np.linspace(0.4, 2.0, 5) / POS_SCALE
+    straight[21] = action_from_duration(2.5)
+    assert evaluate(_crossing_obs(2.0), straight[None], CFG).collision[0] > 0
+    assert not select_checked(_crossing_obs(2.0), straight[None], CFG).feasible
+    assert evaluate(_crossing_obs(5.0), straight[None], CFG).collision[0] == 0
+
+
+def test_the_jerk_term_is_scored_like_the_experts():
+    from primer_env.core.cost import CostWeights
+
+    cfg = ExpertConfig(weights=CostWeights(jerk=1.0))
+    obs = _crossing_obs(5.0)
+    label = Expert(cfg).solve(obs)
+    assert label.ok
+    with_jerk, without = (
+        evaluate(obs, label.actions[:1], cfg).cost[0],
+        evaluate(obs, label.actions[:1]).cost[0],
+    )
+    np.testing.assert_allclose(with_jerk, label.costs[0], rtol=0.02)
+    assert with_jerk > without + 1.0  # the term is there, not a rounding of the others
