@@ -13,16 +13,24 @@ PANELS = (
 )
 
 
+#: The subdirectory of a run's ``tb/`` holding the per-round scalars (step = DAgger round); the
+#: per-batch ``train/*`` losses (step = optimizer step) are in ``tb/`` itself.
+ROUNDS_DIR = "rounds"
+
+
 def read_scalars(log_dir: str | Path) -> dict[str, tuple[list[int], list[float]]]:
-    """Every scalar tag under ``log_dir``: ``tag -> (steps, values)``."""
+    """Every scalar tag in ``log_dir`` and its ``rounds/`` subdirectory: ``tag -> (steps, values)``."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    acc = EventAccumulator(str(log_dir), size_guidance={"scalars": 0})
-    acc.Reload()
     out = {}
-    for tag in acc.Tags()["scalars"]:
-        events = acc.Scalars(tag)
-        out[tag] = ([e.step for e in events], [e.value for e in events])
+    for directory in (Path(log_dir), Path(log_dir) / ROUNDS_DIR):
+        if not directory.is_dir():
+            continue
+        acc = EventAccumulator(str(directory), size_guidance={"scalars": 0})
+        acc.Reload()
+        for tag in acc.Tags()["scalars"]:
+            events = acc.Scalars(tag)
+            out[tag] = ([e.step for e in events], [e.value for e in events])
     return out
 
 

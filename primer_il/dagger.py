@@ -246,11 +246,16 @@ class DaggerRun:
         log: Logger | None = None,
         progress: Any = None,
         after_round: Callable[[dict[str, Any]], None] | None = None,
+        sync: Callable[[], None] | None = None,
     ) -> int:
         """Run the remaining rounds, then :meth:`finish`; returns the round chosen for ``policy.pt``.
 
-        ``progress`` is a tqdm-like factory for the progress bars; ``after_round`` receives each
-        completed round's history entry.
+        ``log(tag, value, step)`` receives the per-batch ``train/*`` losses (step: optimizer step)
+        as they come, and each round's other figures (step: round) once the round is complete,
+        when they are also in its history entry (``scalars``). ``sync`` is called just before a
+        round is recorded complete: a logger that buffers flushes there, so that a kill after it
+        loses none of that round's losses. ``progress`` is a tqdm-like factory for the progress
+        bars; ``after_round`` receives each completed round's history entry.
         """
         log = log or (lambda tag, value, step: None)
         d = self.s.dagger
@@ -258,7 +263,7 @@ class DaggerRun:
         if progress is not None:
             rounds = progress(rounds, desc="DAgger rounds", initial=self.completed_rounds, total=d.rounds)
         for r in rounds:
-            self.run_round(r, log, progress)
+            self.run_round(r, log, progress, sync)
             if after_round is not None:
                 after_round(self.state["history"][-1])
         return self.finish()
@@ -283,13 +288,15 @@ class DaggerRun:
         """The student as it flies in this run's rollouts and validation."""
         return StudentPlanner(self.policy, self.s.expert, shrink=self.s.dagger.shrink)
 
-    def run_round(self, r: int, log: Logger, progress: Any = None) -> None:
+    def run_round(
+        self, r: int, log: Logger, progress: Any = None, sync: Callable[[], None] | None = None
+    ) -> None:
         d = self.s.dagger
         # Two streams: a round whose shard survived a kill skips the rollouts, and its retraining
         # must still draw the same batches.
         rng, train_rng = np.random.default_rng([self.s.seed, r]), np.random.default_rng([self.s.seed, r, 1])
         beta = d.beta(r)
-        log("dagger/beta", beta, r)
+        scalars = {"dagger/beta": beta}  # the round's figures, logged once it is recorded complete
         started = time.perf_counter()
         if r not in self.store.rounds():
             student = self._student() if beta < 1.0 else None
@@ -302,15 +309,18 @@ class DaggerRun:
             )  # fmt: skip
             if bar is not None:
                 bar.close()
-            self.store.write(r, arrays)
-            log("expert/solve_time_ms", 1e3 * float(np.median(stats.solve_times)), r)
-            log("expert/failure_rate", stats.failure_rate, r)
-            log("dagger/labels", stats.labels, r)
-            log("dagger/student_share", stats.student_decisions / max(1, stats.labels), r)
-            log("rollout/success_rate", float(np.mean([e["success"] for e in stats.episodes])), r)
+            # Kept with the shard: a round whose shard survives a kill is not collected again.
+            self.store.write(r, arrays, stats={
+                "expert/solve_time_ms": 1e3 * float(np.median(stats.solve_times)),
+                "expert/failure_rate": stats.failure_rate,
+                "dagger/labels": stats.labels,
+                "dagger/student_share": stats.student_decisions / max(1, stats.labels),
+                "rollout/success_rate": float(np.mean([e["success"] for e in stats.episodes])),
+            })  # fmt: skip
+        scalars.update(next(e for e in self.store.entries() if e["round"] == r).get("stats", {}))
         collected = time.perf_counter()
         data = labeled_tensors(self.store.load())
-        log("dagger/dataset_size", len(data["own"]), r)
+        scalars["dagger/dataset_size"] = len(data["own"])
         if r == 0:  # input statistics from the expert's own flights, then fixed for the run
             slots = torch.cat([data["obstacles"], data["agents"]], dim=1)
             masks = torch.cat([data["obstacles_mask"], data["agents_mask"]], dim=1)
@@ -333,21 +343,25 @@ class DaggerRun:
             for key, tag in (("success", "success_rate"), ("fov_rate", "fov_rate"),
                              ("travel_time", "travel_time"), ("compute_time_median_ms", "compute_time_ms"),
                              ("cost", "cost")):  # fmt: skip
-                log(f"eval/{tag}", summary[key], r)
+                scalars[f"eval/{tag}"] = summary[key]
         evaluated = time.perf_counter()
         for tag, seconds in (("collect", collected - started), ("train", trained - collected),
                              ("eval", evaluated - trained)):  # fmt: skip
-            log(f"time/{tag}_s", seconds, r)
+            scalars[f"time/{tag}_s"] = seconds
         digest = checkpoint.save(
             self.out / "checkpoints" / f"round_{r:03d}.pt", self.policy,
             optimizer=self.optimizer.state_dict(), round=r, step=self.state["step"],
         )  # fmt: skip
+        if sync is not None:
+            sync()
         kill_point("state_write")
         self.state["completed_rounds"] = r + 1
         self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]), **losses,
                                       **{f"eval_{k}": v for k, v in summary.items()},
-                                      "checkpoint_sha256": digest})  # fmt: skip
+                                      "checkpoint_sha256": digest, "scalars": scalars})  # fmt: skip
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        for tag, value in scalars.items():
+            log(tag, value, r)
 
 
 def final_round(history: list[dict]) -> int:

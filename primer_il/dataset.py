@@ -76,8 +76,11 @@ class ShardStore:
     def rounds(self) -> list[int]:
         return [e["round"] for e in self.entries()]
 
-    def write(self, round_index: int, arrays: dict[str, np.ndarray]) -> dict:
-        """Store round ``round_index``'s samples; returns its manifest entry."""
+    def write(
+        self, round_index: int, arrays: dict[str, np.ndarray], stats: dict[str, float] | None = None
+    ) -> dict:
+        """Store round ``round_index``'s samples (and ``stats``, numbers about how they were
+        collected, kept in the manifest entry); returns its manifest entry."""
         missing = [k for k in FIELDS if k not in arrays]
         if missing:
             raise ValueError(f"shard arrays lack {missing}")
@@ -93,6 +96,8 @@ class ShardStore:
         atomic_write_bytes(self.root / name, data, point="shard_write")
         kill_point("manifest_write")
         entry = {"round": round_index, "file": name, "samples": sizes.pop(), "sha256": sha256(data)}
+        if stats:
+            entry["stats"] = {k: float(v) for k, v in stats.items()}
         entries = sorted([*self.entries(), entry], key=lambda e: e["round"])
         atomic_write_bytes(self.manifest_path, json.dumps({"shards": entries}, indent=1).encode())
         return entry

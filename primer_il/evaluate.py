@@ -59,7 +59,7 @@ class EvaluateConfig:
     snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
     shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
     mirror: bool | None = None  # primer: the reflected observation's candidates too (None: MIRROR)
-    num_trajs: int = 1
+    num_trajs: int | None = None  # experts: solutions per replan (default 1); primer: its K only
     scenario: str = "single_trefoil"
     num_drones: int | None = None
     num_obstacles: int | None = None
@@ -90,7 +90,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
 
 def build_planner(
     name: str,
-    num_trajs: int = 1,
+    num_trajs: int | None = None,
     checkpoint: str | None = None,
     precision: str = DEFAULT_PRECISION,
     smoothing: float | None = None,
@@ -105,8 +105,10 @@ def build_planner(
     ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`;
     ``keep_when_infeasible``, ``retime``, ``snap_to_goal``, ``shrink`` and ``mirror`` as in
     :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
-    ``configs/expert/`` with ``num_trajs`` solutions per replan). ``weights`` replaces some of the
-    cost weights: the expert's, or those of the student's selection."""
+    ``configs/expert/`` with ``num_trajs`` solutions per replan, default 1). The student proposes
+    its checkpoint's K candidates (twice that with the mirror): ``num_trajs``, if given, must be
+    that K. ``weights`` replaces some of the cost weights: the expert's, or those of the student's
+    selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     weights = weights or {}
@@ -119,8 +121,15 @@ def build_planner(
         selection = None
         if weights:
             selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights))
+        policy = load_policy(checkpoint)
+        k = policy.config.num_candidates
+        if num_trajs is not None and num_trajs != k:
+            raise ValueError(
+                f"num_trajs={num_trajs!r} for planner primer: the student proposes its checkpoint's "
+                f"K={k} candidates; leave num_trajs unset or give {k}"
+            )
         return StudentPlanner(
-            load_policy(checkpoint),
+            policy,
             selection,
             precision=precision,
             smoothing=smoothing,
@@ -135,13 +144,37 @@ def build_planner(
 
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
     data["weights"] = {**data.get("weights", {}), **weights}
-    return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": num_trajs})))
+    trajs = 1 if num_trajs is None else num_trajs
+    return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": trajs})))
+
+
+#: Environment fields that are top-level settings here (``scenario=...``, not ``env.scenario=...``).
+_TOP_LEVEL = ("scenario", "num_drones", "num_obstacles")
+
+
+def _refuse_misplaced(names: list[str]) -> None:
+    """The top-level fields overwrite the env group's, so giving them there would be ignored."""
+    if names:
+        raise ValueError(
+            f"give {', '.join(f'{k}=...' for k in names)} at the top level, not as "
+            f"{', '.join(f'env.{k}' for k in names)}"
+        )
 
 
 def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
     if not isinstance(cfg.episodes, int) or cfg.episodes < 1:
         raise ValueError(f"episodes must be an integer >= 1, got {cfg.episodes!r}")
+    if (
+        not isinstance(cfg.seed, int)
+        or isinstance(cfg.seed, bool)
+        or not 0 <= cfg.seed <= 2**32 - cfg.episodes
+    ):
+        raise ValueError(f"seed must be an integer in [0, 2**32 - episodes], got {cfg.seed!r}")
+    if not isinstance(cfg.torch_threads, int) or cfg.torch_threads < 1:
+        raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
     env = cfg.env if isinstance(cfg.env, dict) else dataclasses.asdict(cfg.env)
+    defaults = EnvConfig()
+    _refuse_misplaced([k for k in _TOP_LEVEL if k in env and env[k] != getattr(defaults, k)])
     env_fields = {
         **env,
         "scenario": cfg.scenario,
@@ -158,6 +191,9 @@ def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
 def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     try:
+        _refuse_misplaced(
+            [k for k in _TOP_LEVEL if any(a.lstrip("+~").startswith(f"env.{k}=") for a in args)]
+        )
         node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig)
         cfg = EvaluateConfig(
             **{k: node[k] for k in node if k not in ("env", "weights")},

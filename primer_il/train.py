@@ -14,6 +14,7 @@ Outputs go to ``runs/<date>/<time>/``: ``.hydra/`` (the composed config and over
 from __future__ import annotations
 
 import functools
+import shutil
 import sys
 from pathlib import Path
 
@@ -38,27 +39,36 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
     """Run (or resume) DAgger in ``out_dir``; returns the run state with each round's numbers."""
     from torch.utils.tensorboard import SummaryWriter
 
-    from primer_il.curves import plot_curves
+    from primer_il.curves import ROUNDS_DIR, plot_curves
 
     executor = make_executor(executor_cfg, functools.partial(Expert, settings.expert))
     try:
         run = DaggerRun(settings, out_dir, executor)
-        # Events after the resumed training step are dropped, so a killed round is not plotted twice.
-        writer = SummaryWriter(str(Path(out_dir) / "tb"), purge_step=run.state["step"] or None)
-        if run.completed_rounds == 0:
-            writer.add_text("hparams", f"```yaml\n{cfg_yaml}\n```", 0)
-        else:
+        # Two event streams, so that a killed round is never plotted twice. The per-batch losses
+        # (step: optimizer step) are flushed before each round is recorded complete, and those
+        # after the last complete batch (run.state["step"]) are purged. The per-round figures
+        # (step: round) in tb/rounds/ are written afresh from the run's history.
+        tb = Path(out_dir) / "tb"
+        batches = SummaryWriter(str(tb), purge_step=run.state["step"] + 1)
+        shutil.rmtree(tb / ROUNDS_DIR, ignore_errors=True)
+        rounds = SummaryWriter(str(tb / ROUNDS_DIR))
+        rounds.add_text("hparams", f"```yaml\n{cfg_yaml}\n```", 0)
+        for h in run.state["history"]:
+            for tag, value in h.get("scalars", {}).items():  # runs from before 2026-12-19 have none
+                rounds.add_scalar(tag, value, h["round"])
+        if run.completed_rounds:
             print(f"resuming {out_dir} after round {run.completed_rounds - 1}")
 
         def log(tag: str, value: float, step: int) -> None:
-            writer.add_scalar(tag, value, step)
+            (batches if tag.startswith("train/") else rounds).add_scalar(tag, value, step)
 
         def report(history: dict) -> None:
-            writer.flush()
+            rounds.flush()
             tqdm.write(_round_line(history))
 
-        chosen = run.run(log, tqdm, after_round=report)
-        writer.close()
+        chosen = run.run(log, tqdm, after_round=report, sync=batches.flush)
+        batches.close()
+        rounds.close()
         print(f"final policy: round {chosen} (best held-out evaluation)")
     finally:
         executor.close()

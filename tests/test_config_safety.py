@@ -36,6 +36,11 @@ from primer_il.policy import PolicyConfig
         (["weights.time=-1"], "time", ">= 0"),
         (["planner=parm_star", "weights.fov=-2"], "fov", ">= 0"),
         (["weights.speed=1"], "weights.speed", ""),
+        (["env.scenario=position_exchange"], "env.scenario", "scenario=... at the top level"),
+        (["env.num_drones=3", "env.num_obstacles=2"], "env.num_drones, env.num_obstacles", "top level"),
+        (["num_trajs=3"], "num_trajs=3", "K=6"),
+        (["torch_threads=0"], "torch_threads", ">= 1"),
+        (["seed=-1"], "seed", "[0, 2**32 - episodes]"),
     ],
 )
 def test_evaluate_rejects_a_bad_setting_naming_it(overrides, named, accepted, capsys):

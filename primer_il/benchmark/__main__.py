@@ -4,11 +4,12 @@
     python -m primer_il.benchmark suite=paper_multi               # the position-exchange table
     python -m primer_il.benchmark suite=speed                     # expert / student compute ratio
     python -m primer_il.benchmark suite=scale                     # 1..32 drones, 2..16 obstacles
-    python -m primer_il.benchmark suite=paper_multi quick=true    # 2 seeds per cell
+    python -m primer_il.benchmark suite=paper_multi quick=true    # 2 seeds per cell, not published
     python -m primer_il.benchmark suite=scale run_dir=runs/benchmark/scale/2026-12-13_20-00-00  # resume
 
 Writes ``results.json``, ``results.csv``, ``results.md`` and PNG figures under
-``runs/benchmark/<suite>/<date-time>/`` and copies them to ``docs/results/<suite>/``. Every
+``runs/benchmark/<suite>/<date-time>/`` and (a full run, unless ``publish=false``) copies them to
+``docs/results/<suite>/``. Every
 finished episode is logged first (``episodes.jsonl``): a killed run given the same ``run_dir``
 resumes without flying an episode twice. The student is the shipped policy unless
 ``checkpoint=PATH`` is given.
@@ -26,7 +27,7 @@ from tqdm import tqdm
 
 from primer_il.benchmark import figures, report, video
 from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, settings
-from primer_il.benchmark.episodes import EpisodeLog
+from primer_il.benchmark.episodes import EpisodeLog, check_flown_with, flown_with
 from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs
 from primer_il.overrides import ConfigError, compose_checked
 
@@ -49,6 +50,7 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
         else Path(cfg.output_root) / s.name / time.strftime("%Y-%m-%d_%H-%M-%S")
     )
     out.mkdir(parents=True, exist_ok=True)
+    check_flown_with(out / "flown_with.json", flown_with(s))
     log = EpisodeLog(out / "episodes.jsonl")
     print(f"benchmark {s.name}: {out} ({len(log)} episodes already done; resume with run_dir={out})")
     bar = tqdm(desc=s.name, unit=" ep", dynamic_ncols=True)
@@ -56,7 +58,7 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
     bar.close()
     written = _figures(s, result, out)
     report.write(out, s, result, command, written)
-    if cfg.publish:
+    if s.publish:
         report.publish(out, ROOT / "docs" / "results" / s.name)
     return out, result
 
@@ -89,7 +91,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
         sys.exit(2)
     print(report.markdown_table(result.columns, result.rows))
-    print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if cfg.publish else ""))
+    published = settings(cfg).publish
+    print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if published else ""))
 
 
 if __name__ == "__main__":

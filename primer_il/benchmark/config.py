@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from primer_env.config import EnvConfig
 from primer_il.inference import DEFAULT_PRECISION, PRECISIONS
 
+#: Episodes per cell of a full run (the issue asks for at least 20).
+DEFAULT_SEEDS = 20
 PLANNER_LABELS = {"primer": "PRIMER", "parm": "PARM", "parm_star": "PARM*"}
 
 
@@ -66,22 +69,24 @@ class BenchmarkConfig:
         checkpoint: the student (default: the shipped policy).
         precision: the student's MLP precision, ``int8`` (the default) or ``fp32``.
         quick: fewer seeds and smaller settings (the suite's ``quick:`` block).
-        seeds: episodes per cell (``quick`` uses the suite's ``quick.seeds``, default 2).
+        seeds: episodes per cell (default 20; not with ``quick``, which uses the suite's
+            ``quick.seeds``, default 2).
         seed: the first episode seed.
         run_dir: the output directory; an existing one is resumed (its finished episodes are kept).
         output_root: where new runs go (``<root>/<suite>/<date-time>/``).
-        publish: copy the results to ``docs/results/<suite>/``.
+        publish: copy the results to ``docs/results/<suite>/`` (default: yes for a full run, no
+            for a ``quick`` one, so that a smoke run never replaces the published tables).
     """
 
     suite: SuiteSchema = field(default_factory=SuiteSchema)
     checkpoint: str | None = None
     precision: str = DEFAULT_PRECISION
     quick: bool = False
-    seeds: int = 20
+    seeds: int | None = None
     seed: int = 3_000_000_000
     run_dir: str | None = None
     output_root: str = "runs/benchmark"
-    publish: bool = True
+    publish: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +111,7 @@ class SuiteSettings:
     expert_max_drones: int
     video: bool
     quick: bool
+    publish: bool
 
 
 def _positive_ints(name: str, values: Any) -> list[int]:
@@ -121,10 +127,16 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
     suite = dict(data["suite"])
     quick = bool(data["quick"])
     replaced = dict(suite.pop("quick", None) or {})
-    if not isinstance(data["seeds"], int) or data["seeds"] < 1:
-        raise ValueError(f"seeds must be an integer >= 1, got {data['seeds']!r}")
+    if quick and data["seeds"] is not None:
+        raise ValueError(
+            f"seeds={data['seeds']!r} cannot go with quick=true, which flies suite.quick.seeds per cell; "
+            "drop one of them"
+        )
+    full_seeds = DEFAULT_SEEDS if data["seeds"] is None else data["seeds"]
+    if not isinstance(full_seeds, int) or isinstance(full_seeds, bool) or full_seeds < 1:
+        raise ValueError(f"seeds must be an integer >= 1, got {full_seeds!r}")
     quick_seeds = replaced.pop("seeds", 2)
-    seeds = quick_seeds if quick else data["seeds"]
+    seeds = quick_seeds if quick else full_seeds
     unknown = set(replaced) - {f.name for f in dataclasses.fields(SuiteSchema)}
     if unknown:
         raise ValueError(f"suite.quick has unknown fields {sorted(unknown)}")
@@ -137,6 +149,14 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         raise ValueError(f"seed must be an integer in [0, 2**32 - 1 - seeds], got {seed!r}")
     if data["precision"] not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}, got {data['precision']!r}")
+    if data["checkpoint"] is not None and not Path(data["checkpoint"]).is_file():
+        # Checked here, not when the first PRIMER cell starts (after an hour of expert cells).
+        raise ValueError(
+            f"checkpoint {data['checkpoint']!r} does not exist (give checkpoint=PATH to a .pt file)"
+        )
+    publish = not quick if data["publish"] is None else data["publish"]
+    if not isinstance(publish, bool):
+        raise ValueError(f"publish must be true or false, got {publish!r}")
     env = dict(suite["env"])
     EnvConfig(**env)  # a bad env field fails here, named by EnvConfig
     cells = [dict(c) for c in suite["cells"]]
@@ -171,4 +191,5 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         expert_max_drones=suite["expert_max_drones"],
         video=bool(suite["video"]),
         quick=quick,
+        publish=publish,
     )

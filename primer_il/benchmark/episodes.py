@@ -4,13 +4,56 @@ Each line is ``{"cell": KEY, "seed": SEED, "result": {...}}``, written and fsync
 episode starts. On reopening, the complete lines are read back and the episodes they hold are not
 flown again; a last line cut short by a kill is dropped (that episode is flown again) and the file
 is truncated to the complete lines, so nothing is duplicated.
+
+A cell's key names the environment and the planner, not what they were flown with, so the run
+directory also records that (:func:`flown_with`: the suite's env fields, its cells, the student's
+checkpoint and its contents' hash, the precision); a resume with other settings is refused rather
+than mixing episodes of two configurations under one label.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from primer_il.benchmark.config import SuiteSettings
+
+
+def flown_with(s: SuiteSettings) -> dict[str, Any]:
+    """What the episodes of a run depend on besides their cell key and seed (JSON-ready)."""
+    from primer_il.checkpoint import PRETRAINED
+
+    path = Path(s.checkpoint) if s.checkpoint else PRETRAINED
+    digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+    return {
+        "suite": s.name,
+        "env": s.env,
+        "cells": s.cells,
+        "checkpoint": s.checkpoint or "shipped",
+        "checkpoint_sha256": digest,
+        "precision": s.precision,
+    }
+
+
+def check_flown_with(path: str | os.PathLike, current: dict[str, Any]) -> None:
+    """Record ``current`` at ``path`` on a run's first start; on a resume, raise ``ValueError``
+    naming the settings that differ from those recorded."""
+    path = Path(path)
+    current = json.loads(json.dumps(current))  # the form it is stored in (tuples become lists)
+    if not path.exists():
+        path.write_text(json.dumps(current, indent=1) + "\n", encoding="utf-8")
+        return
+    recorded = json.loads(path.read_text(encoding="utf-8"))
+    changed = sorted(k for k in set(recorded) | set(current) if recorded.get(k) != current.get(k))
+    if changed:
+        raise ValueError(
+            f"run_dir {str(path.parent)!r} was flown with other settings ({', '.join(changed)} differ "
+            f"from {path.name}); resume it with the same ones or give a new run_dir"
+        )
 
 
 class EpisodeLog:

@@ -38,7 +38,9 @@ SUCCESS_NOTE = (
     "success CI low / high: the 95 % Wilson score interval of the cell's success rate over its runs "
     "(with 20 runs, 19 successes give 76-99 %, 20 give 84-100 %). Collisions count colliding "
     'pair-samples (0.01 s); "of which stale track": drone-obstacle ones where the drone\'s track of '
-    f"that obstacle was more than {STALE_TRACK_AGE} s old (primer_env.core.metrics.STALE_TRACK_AGE)."
+    f"that obstacle was more than {STALE_TRACK_AGE} s old (primer_env.core.metrics.STALE_TRACK_AGE). "
+    "Travel time is the mean over the runs in which every drone arrived, cost the mean over the "
+    "successful runs (blank when there are none)."
 )
 
 
@@ -84,6 +86,22 @@ def fly_cell(
 
 def _pct(episodes: list[dict], key: str) -> float:
     return 100.0 * float(np.mean([e[key] for e in episodes]))
+
+
+def _travel(episodes: list[dict]) -> float:
+    """Mean travel time over the runs in which every drone arrived (NaN when none did): DESIGN
+    section 5's travel time ends at the last arrival, which a collided or timed-out run never
+    reaches (its elapsed time would count a crash at 2 s as a fast flight)."""
+    arrived = [e["travel_time"] for e in episodes if e["all_arrived"]]
+    return float(np.mean(arrived)) if arrived else float("nan")
+
+
+def _cost(episodes: list[dict]) -> float:
+    """Mean cost over the successful runs (NaN when none was): a collided run's cost is mostly its
+    final-position term far from the goal, which says nothing about the trajectory's quality; the
+    failures are counted in the success and failure columns instead."""
+    won = [e["cost"] for e in episodes if e["success"]]
+    return float(np.mean(won)) if won else float("nan")
 
 
 def _success(episodes: list[dict]) -> dict[str, float]:
@@ -195,14 +213,14 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
     for (_, _, spec), eps in zip(cells, episodes.values(), strict=True):
         rows.append({
             "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
-            "cost": float(np.mean([e["cost"] for e in eps])),
+            "cost": _cost(eps),
             "compute_ms": _compute_ms(eps),
             **_success(eps),
             "obst_failure": 100.0 * float(np.mean([e["collisions_drone_obstacle"] > 0 for e in eps])),
             "dyn_failure": 100.0 * float(np.mean(
                 [e["transl_violation_rate"] > 0 or e["yaw_violation_rate"] > 0 for e in eps]
             )),
-            "travel_time": float(np.mean([e["travel_time"] for e in eps])),
+            "travel_time": _travel(eps),
         })  # fmt: skip
     columns = ["planner", "trajs", "runs", "cost", "compute_ms", "success", "success_lo", "success_hi",
                "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
@@ -220,7 +238,7 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
             "env": label, "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
             "compute_ms": _compute_ms(eps),
             **_success(eps),
-            "travel_time": float(np.mean([e["travel_time"] for e in eps])),
+            "travel_time": _travel(eps),
             "fov_rate": _pct(eps, "fov_rate"),
             "max_cont_fov_frames": float(np.mean([e["max_cont_fov_frames"] for e in eps])),
             "transl_viol": _pct(eps, "transl_violation_rate"),
@@ -314,8 +332,8 @@ def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                     "planner": spec.label, "drones": n, "obstacles": m, "runs": len(eps),
                     "compute_ms_per_drone": _compute_ms(eps),
                     **_success(eps),
-                    "travel_time": float(np.mean([e["travel_time"] for e in eps])),
-                    "cost": float(np.mean([e["cost"] for e in eps])),
+                    "travel_time": _travel(eps),
+                    "cost": _cost(eps),
                     **_collisions(eps),
                 })  # fmt: skip
     columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "success_lo",

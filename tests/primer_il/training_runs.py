@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from primer_il.checkpoint import load_policy
+from primer_il.curves import read_scalars
 from primer_il.dataset import FIELDS, ShardStore
 
 # mix=none: one drone per episode keeps the tiny runs small (the default mix labels 3-drone scenes).
@@ -50,3 +51,8 @@ def assert_same_run(run: Path, reference: Path) -> None:
     a, b = load_policy(run / "policy.pt"), load_policy(reference / "policy.pt")
     for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
         torch.testing.assert_close(pa, pb)
+    # TensorBoard as if never killed: every tag at the reference's steps, none logged twice.
+    ours_tb, theirs_tb = read_scalars(run / "tb"), read_scalars(reference / "tb")
+    assert sorted(ours_tb) == sorted(theirs_tb)
+    for tag, (steps, _) in theirs_tb.items():
+        assert ours_tb[tag][0] == steps, (tag, ours_tb[tag][0], steps)

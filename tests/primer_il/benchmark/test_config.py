@@ -1,5 +1,6 @@
 from pathlib import Path
 
+import pytest
 from omegaconf import OmegaConf
 
 from primer_il.benchmark.config import BenchmarkConfig, settings
@@ -21,3 +22,20 @@ def test_full_and_quick_settings_of_every_suite_validate():
                 }
             )
             assert s.name == path.stem and len(s.seeds) == (suite["quick"].get("seeds", 2) if quick else 20)
+
+
+def _data(**changes):
+    return {**OmegaConf.to_container(OmegaConf.structured(BenchmarkConfig)), **changes}
+
+
+def test_a_quick_run_is_not_published_unless_asked_and_takes_no_seed_count():
+    assert settings(_data()).publish and not settings(_data(quick=True)).publish
+    assert settings(_data(quick=True, publish=True)).publish
+    with pytest.raises(ValueError, match="seeds=10 cannot go with quick=true"):
+        settings(_data(quick=True, seeds=10))
+    assert len(settings(_data(seeds=3)).seeds) == 3
+
+
+def test_a_missing_checkpoint_is_refused_before_anything_flies(tmp_path):
+    with pytest.raises(ValueError, match=r"checkpoint .*typo\.pt.* does not exist"):
+        settings(_data(checkpoint=str(tmp_path / "typo.pt")))

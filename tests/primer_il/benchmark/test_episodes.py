@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from primer_il.benchmark.episodes import EpisodeLog
+from primer_il.benchmark.episodes import EpisodeLog, check_flown_with
 
 
 def test_episodes_survive_reopening(tmp_path):
@@ -30,3 +30,12 @@ def test_an_episode_is_never_recorded_twice(tmp_path):
     log.add("a", 1, {"x": 1.0})
     with pytest.raises(ValueError, match="already recorded"):
         log.add("a", 1, {"x": 1.0})
+
+
+def test_a_run_dir_is_resumed_only_with_the_settings_it_was_flown_with(tmp_path):
+    path = tmp_path / "flown_with.json"
+    first = {"suite": "paper_single", "env": {"max_time": 30.0}, "checkpoint": "shipped", "precision": "int8"}
+    check_flown_with(path, first)
+    check_flown_with(path, dict(first))  # the same settings: resumes
+    with pytest.raises(ValueError, match=r"\(checkpoint, precision differ"):
+        check_flown_with(path, {**first, "checkpoint": "other.pt", "precision": "fp32"})

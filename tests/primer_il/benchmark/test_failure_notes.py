@@ -1,5 +1,7 @@
 """The notes that name each cell's failed episodes and what ended them, and count the experts' solves."""
 
+import math
+
 from primer_il.benchmark.suites import _failure_notes, _solve_notes
 
 
@@ -42,3 +44,14 @@ def test_expert_cells_get_their_ipopt_runs_counted_by_status():
     )
     assert len(notes) == 2 and "max_cpu_time" in notes[1]
     assert _solve_notes({"PRIMER x6": student}) == []
+
+
+def test_travel_time_averages_the_arrivals_and_cost_the_successes():
+    from primer_il.benchmark.suites import _cost, _travel
+
+    crashed = {"success": 0.0, "all_arrived": 0.0, "travel_time": 1.7, "cost": 900.0}
+    arrived_but_hit = {"success": 0.0, "all_arrived": 1.0, "travel_time": 6.0, "cost": 30.0}
+    clean = {"success": 1.0, "all_arrived": 1.0, "travel_time": 5.0, "cost": 20.0}
+    assert _travel([crashed, arrived_but_hit, clean]) == 5.5
+    assert _cost([crashed, arrived_but_hit, clean]) == 20.0
+    assert math.isnan(_travel([crashed])) and math.isnan(_cost([crashed, arrived_but_hit]))

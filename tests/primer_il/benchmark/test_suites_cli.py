@@ -51,6 +51,9 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
                 continue
             if suite == "speed" and col in ("ratio", "network_selection_ms", "check_ms") and math.isnan(val):
                 continue  # a column that does not apply to that row (the table shows "-")
+            if col in ("travel_time", "cost") and math.isnan(val):
+                assert row["success"] == 0, (col, row)  # averaged over arrivals / successes only
+                continue
             assert math.isfinite(val), (col, val)
             lo, hi = RANGES.get(col, (None, None))
             assert lo is None or val >= lo, (col, val)
