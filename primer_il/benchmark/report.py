@@ -66,6 +66,27 @@ def paper_table(suite: str) -> tuple[list[str], list[dict[str, Any]]] | None:
     return None
 
 
+def side_by_side(
+    columns: list[str], rows: list[dict[str, Any]], paper: tuple[list[str], list[dict[str, Any]]]
+) -> str:
+    """Our rows with the paper's value beside ours (``ours / paper``) in every column the paper's
+    table has; rows are matched on env, planner and trajectories (planner alone for one env)."""
+    paper_columns, paper_rows = paper
+    keys = [k for k in ("env", "planner", "trajs") if k in paper_columns]
+    if "trajs" not in paper_columns:  # the single-trefoil table: one row per planner
+        keys = ["planner"]
+    theirs = {tuple(r[k] for k in keys): r for r in paper_rows}
+    shown = [c for c in columns if c in paper_columns or c in ("env", "planner", "trajs", "runs")]
+    out = []
+    for row in rows:
+        ref = theirs.get(tuple(row.get(k) for k in keys), {})
+        out.append({
+            c: row[c] if c in keys or c == "runs" or c not in ref else f"{_fmt(row[c])} / {_fmt(ref[c])}"
+            for c in shown
+        })  # fmt: skip
+    return markdown_table(shown, out)
+
+
 def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figures: list[str]) -> None:
     """Write the three result files into ``out``."""
     payload = {
@@ -98,6 +119,12 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
     paper = paper_table(s.name)
     if paper is not None:
         text += ["", "## The paper's (i9-9900K, 16 threads)", "", markdown_table(*paper)]
+        text += [
+            "",
+            "## Side by side (ours / the paper's)",
+            "",
+            side_by_side(result.columns, result.rows, paper),
+        ]
     if s.name == "speed":
         text += [
             "",
