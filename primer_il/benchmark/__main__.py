@@ -39,8 +39,9 @@ def compose_config(args: list[str]) -> BenchmarkConfig:
     return OmegaConf.to_object(compose_checked(args, CONFIG_DIR, "benchmark", BenchmarkConfig, ("suite",)))
 
 
-def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
-    """Run the configured suite; returns its output directory and result."""
+def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult, bool]:
+    """Run the configured suite; returns its output directory, its result and whether it was
+    published to ``docs/results/``."""
     s = settings(cfg)
     if s.name not in SUITES:
         raise ValueError(f"suite.name must be one of {sorted(SUITES)}, got {s.name!r}")
@@ -60,7 +61,7 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult]:
     report.write(out, s, result, command, written)
     if s.publish:
         report.publish(out, ROOT / "docs" / "results" / s.name)
-    return out, result
+    return out, result, s.publish
 
 
 def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
@@ -86,12 +87,11 @@ def main(argv: list[str] | None = None) -> None:
     command = "python -m primer_il.benchmark " + " ".join(shlex.quote(a) for a in args)
     try:
         cfg = compose_config(args)
-        out, result = run(cfg, command.strip())
+        out, result, published = run(cfg, command.strip())
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
         sys.exit(2)
     print(report.markdown_table(result.columns, result.rows))
-    published = settings(cfg).publish
     print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if published else ""))
 
 

@@ -72,9 +72,7 @@ def side_by_side(
     """Our rows with the paper's value beside ours (``ours / paper``) in every column the paper's
     table has; rows are matched on env, planner and trajectories (planner alone for one env)."""
     paper_columns, paper_rows = paper
-    keys = [k for k in ("env", "planner", "trajs") if k in paper_columns]
-    if "trajs" not in paper_columns:  # the single-trefoil table: one row per planner
-        keys = ["planner"]
+    keys = [k for k in ("env", "planner", "trajs") if k in paper_columns]  # single trefoil: planner
     theirs = {tuple(r[k] for k in keys): r for r in paper_rows}
     shown = [c for c in columns if c in paper_columns or c in ("env", "planner", "trajs", "runs")]
     out = []
