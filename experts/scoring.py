@@ -3,7 +3,11 @@
 :mod:`experts.selection` decodes the scene and the candidates' control points (NumPy) and calls
 :func:`score_candidates`, which walks every candidate's samples once and accumulates its cost,
 collision depth, limit excess and peak limit ratio (the quantities are defined in
-:mod:`experts.selection`). It is compiled with Numba because a replan scores only a handful of
+:mod:`experts.selection`). The collision test also covers the time between samples
+(:func:`_depth_since`): 25 samples are 0.25 s apart on a 6 s candidate, time enough to cross a
+0.5 m box's corner unseen. The limits are still tested at the samples only.
+
+It is compiled with Numba because a replan scores only a handful of
 short candidates: as NumPy array code the work is a hundred small calls whose fixed overhead,
 not arithmetic, is the cost (about 0.5 ms against about 0.03 ms here). The first call in a fresh
 environment compiles it (a few seconds, then cached on disk).
@@ -25,13 +29,18 @@ _REACH_TOL = 1e-6
 #: is a collision. Spaced at most (6 - 0.3) / 12 = 0.475 s apart, no wider than a 6 s candidate's
 #: own samples (0.25 s) by much.
 HOLD_SAMPLES = 12
+#: Halvings of an interval between two clear samples whose clearance bound does not prove it clear
+#: (:func:`_depth_since`): with a relative speed bound of 4 m/s and 0.25 s between samples, an
+#: interval still uncertain after 7 halvings is charged a depth of at most 4 mm.
+GAP_DEPTH = 7
 
 
 @njit(cache=True, fastmath=False)
-def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - compiled
-    """Centre of slot ``slot`` at time ``t`` (held after the horizon), written into ``out``."""
+def _point(ctrl, t, duration, seg_mats, out):  # pragma: no cover - compiled
+    """Point at time ``t`` (held after ``duration``) of the spline with control points ``ctrl``
+    ``(10, 3)`` over ``[0, duration]``, written into ``out``."""
     num_seg = seg_mats.shape[0]
-    s = min(t, horizon) * (num_seg / horizon)
+    s = min(max(t, 0.0), duration) * (num_seg / duration)
     seg = min(int(s), num_seg - 1)
     u = s - seg
     for c in range(3):
@@ -40,19 +49,129 @@ def _slot_centre(ctrl, slot, t, horizon, seg_mats, out):  # pragma: no cover - c
         mat = seg_mats[seg]
         w = mat[0, j] + u * (mat[1, j] + u * (mat[2, j] + u * mat[3, j]))
         for c in range(3):
-            out[c] += w * ctrl[slot, seg + j, c]
+            out[c] += w * ctrl[seg + j, c]
 
 
 @njit(cache=True, fastmath=False)
-def _penetration(slot_half, slot, px, py, pz, centre):  # pragma: no cover - compiled
-    """How deep the point (px, py, pz) is inside slot ``slot``'s inflated box around ``centre``
-    (the least of the three per-axis depths; 0 outside)."""
-    depth = min(
-        slot_half[slot, 0] - abs(px - centre[0]),
-        slot_half[slot, 1] - abs(py - centre[1]),
-        slot_half[slot, 2] - abs(pz - centre[2]),
+def _segment_speeds(ctrl, duration, seg_mats, out):  # pragma: no cover - compiled
+    """Per segment and axis, a bound on the spline's ``|d/dt|`` (``out`` ``(num_seg, 3)``).
+
+    A cubic segment ``a0 + a1 u + a2 u^2 + a3 u^3`` has the derivative Bezier points ``a1``,
+    ``a1 + a2`` and ``a1 + 2 a2 + 3 a3`` (in ``u``), whose hull holds the derivative.
+    """
+    num_seg = seg_mats.shape[0]
+    for seg in range(num_seg):
+        mat = seg_mats[seg]
+        for c in range(3):
+            coef = np.zeros(4)
+            for k in range(4):
+                for j in range(seg_mats.shape[2]):
+                    coef[k] += mat[k, j] * ctrl[seg + j, c]
+            bound = max(abs(coef[1]), abs(coef[1] + coef[2]), abs(coef[1] + 2.0 * coef[2] + 3.0 * coef[3]))
+            out[seg, c] = bound * num_seg / duration
+
+
+@njit(cache=True, fastmath=False)
+def _interval_rate(drone_speeds, T, slot_speeds, horizon, a, b):  # pragma: no cover - compiled
+    """A bound on how fast the drone-slot clearance changes on ``[a, b]``: per axis the largest
+    speed bounds of the segments the interval touches (the drone's up to ``T``, the slot's up to
+    the horizon: both are still after), summed, then the largest over the axes."""
+    num_seg = drone_speeds.shape[0]
+    rate = 0.0
+    for c in range(3):
+        total = 0.0
+        for speeds, duration in ((drone_speeds, T), (slot_speeds, horizon)):
+            if a >= duration:
+                continue
+            lo = min(int(a * num_seg / duration), num_seg - 1)
+            hi = min(int(min(b, duration) * num_seg / duration), num_seg - 1)
+            fastest = 0.0
+            for seg in range(lo, hi + 1):
+                fastest = max(fastest, speeds[seg, c])
+            total += fastest
+        rate = max(rate, total)
+    return rate
+
+
+@njit(cache=True, fastmath=False)
+def _clearance(slot_half, slot, px, py, pz, centre):  # pragma: no cover - compiled
+    """Signed clearance of the point (px, py, pz) from slot ``slot``'s inflated box around
+    ``centre``: the largest per-axis gap, negative inside (minus the penetration depth). It is
+    1-Lipschitz in the max norm, which :func:`_depth_since` relies on."""
+    return max(
+        abs(px - centre[0]) - slot_half[slot, 0],
+        abs(py - centre[1]) - slot_half[slot, 1],
+        abs(pz - centre[2]) - slot_half[slot, 2],
     )
-    return max(depth, 0.0)
+
+
+@njit(cache=True, fastmath=False)
+def _push(stack, row, a, b, s_a, s_b, level):  # pragma: no cover - compiled
+    stack[row, 0], stack[row, 1], stack[row, 2], stack[row, 3], stack[row, 4] = a, b, s_a, s_b, level
+
+
+@njit(cache=True, fastmath=False)
+def _depth_since(
+    pos,
+    T,
+    drone_speeds,
+    slot_ctrl,
+    slot,
+    slot_speeds,
+    slot_half,
+    seg_mats,
+    horizon,
+    last_t,
+    t,
+    last_clear,
+    px,
+    py,
+    pz,
+    point,
+    centre,
+):  # pragma: no cover - compiled
+    """The collision depth that the sample at ``t`` (the drone at ``(px, py, pz)``, the slot's
+    centre in ``centre``) adds for slot ``slot``, recording its clearance in ``last_clear``.
+
+    That is its own penetration, or, when it and the sample before (at ``last_t``, clearance
+    ``last_clear[slot]``; ``last_t < 0``: none) are both clear, the depth of a pass between them.
+    On an interval ``[a, b]`` the clearance changes no faster than ``rate``
+    (:func:`_interval_rate`), so it is at least ``(s_a + s_b - rate (b - a)) / 2``. Where that
+    bound is not positive the interval is halved, down to :data:`GAP_DEPTH` halvings; a midpoint
+    inside the box gives its depth, and an interval still uncertain at the last level gives the
+    bound's deficit (at most ``rate (b - a) / 2`` of the first interval over ``2 ** GAP_DEPTH``),
+    so a pass between samples is never scored clear.
+    """
+    clear = _clearance(slot_half, slot, px, py, pz, centre)
+    before = last_clear[slot]
+    last_clear[slot] = clear
+    if clear <= 0.0:
+        return -clear
+    if last_t < 0.0 or before <= 0.0:
+        return 0.0
+    stack = np.empty((GAP_DEPTH + 2, 5))  # depth first: at most one pending sibling per level
+    _push(stack, 0, last_t, t, before, clear, 0.0)
+    top = 1
+    worst = 0.0
+    while top > 0:
+        top -= 1
+        a, b, s_a, s_b, level = stack[top]
+        slack = s_a + s_b - _interval_rate(drone_speeds, T, slot_speeds[slot], horizon, a, b) * (b - a)
+        if slack > 0.0:
+            continue
+        if level >= GAP_DEPTH:
+            worst = max(worst, -0.5 * slack)
+            continue
+        mid = 0.5 * (a + b)
+        _point(pos, mid, T, seg_mats, point)
+        _point(slot_ctrl[slot], mid, horizon, seg_mats, centre)
+        s_m = _clearance(slot_half, slot, point[0], point[1], point[2], centre)
+        if s_m <= 0.0:
+            return -s_m
+        _push(stack, top, a, mid, s_a, s_m, level + 1)
+        _push(stack, top + 1, mid, b, s_m, s_b, level + 1)
+        top += 2
+    return worst
 
 
 @njit(cache=True, fastmath=False)
@@ -113,6 +232,14 @@ def score_candidates(
         for ax in range(3):
             reach_lo[o, ax] = reach_lo[o, ax] - slot_half[o, ax] - _REACH_TOL
             reach_hi[o, ax] = reach_hi[o, ax] + slot_half[o, ax] + _REACH_TOL
+    # Speed bounds per segment and axis, for the test between samples (_depth_since).
+    slot_speeds = np.empty((n, seg_mats.shape[0], 3))
+    for o in range(n):
+        _segment_speeds(slot_ctrl[o], horizon, seg_mats, slot_speeds[o])
+    drone_speeds = np.empty((seg_mats.shape[0], 3))
+    last_clear = np.zeros(n)
+    last_t = 0.0
+    point = np.empty(3)
     near = np.zeros(n, dtype=np.bool_)
     box_lo = np.empty(3)  # the candidate's control points' box
     box_hi = np.empty(3)
@@ -127,6 +254,7 @@ def score_candidates(
             for r in range(3, num_pos):
                 pos[r, ax] = actions[c, 3 * (min(r, 7) - 3) + ax] * pos_scale
         _box(pos, box_lo, box_hi)
+        _segment_speeds(pos, T, seg_mats, drone_speeds)
         for o in range(n):
             near[o] = True
             for ax in range(3):
@@ -196,7 +324,7 @@ def score_candidates(
             for o in range(n):
                 if o >= num_obstacles and not near[o]:
                     continue
-                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
+                _point(slot_ctrl[o], t, horizon, seg_mats, centre)
                 if o < num_obstacles:
                     rx, ry, rz = centre[0] - px, centre[1] - py, centre[2] - pz
                     dist = max(np.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
@@ -204,7 +332,11 @@ def score_candidates(
                     rate += f * f * f
                     if not near[o]:
                         continue
-                collision[c] += _penetration(slot_half, o, px, py, pz, centre)
+                collision[c] += _depth_since(
+                    pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
+                    last_t if i > 0 else -1.0, t, last_clear, px, py, pz, point, centre,
+                )  # fmt: skip
+            last_t = t
             fov_cost += quad[i] * rate
         # The hover at p(T) until the horizon (collision only: it adds nothing to the cost).
         px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]  # deriv holds the last sample now
@@ -215,8 +347,12 @@ def score_candidates(
             for o in range(n):
                 if not near[o]:
                     continue
-                _slot_centre(slot_ctrl, o, t, horizon, seg_mats, centre)
-                collision[c] += _penetration(slot_half, o, px, py, pz, centre)
+                _point(slot_ctrl[o], t, horizon, seg_mats, centre)
+                collision[c] += _depth_since(
+                    pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
+                    last_t, t, last_clear, px, py, pz, point, centre,
+                )  # fmt: skip
+            last_t = t
         final = 0.0
         for ax in range(3):
             final += (deriv[0, ax] - goal[ax]) ** 2

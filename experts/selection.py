@@ -9,7 +9,11 @@ section 9) on samples of each candidate in frame f (the loop over samples is com
                 + c_fov * int sum_i f_i^3
     collision = sum over samples and known obstacles / agents of the box penetration depth (m),
                 the hover at the end point until the 6 s horizon included (as the expert's NLP
-                keeps it clear: a committed plan is flown as that hover)
+                keeps it clear: a committed plan is flown as that hover), plus, for two clear
+                samples in a row, the depth of any pass into a box between them: the clearance
+                cannot change faster than a bound on the relative speed, so an interval is
+                proven clear or halved until it is (experts.scoring.GAP_DEPTH); a candidate is
+                collision-free only if every instant is, not just every sample
     violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
                 (excesses below experts.scoring.LIMIT_TOL, the solver's tolerance, not counted)
 

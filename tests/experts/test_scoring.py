@@ -3,6 +3,8 @@
 The reference samples each candidate with :class:`primer_env.core.trajectory.Trajectory`, the
 obstacles with :class:`primer_env.core.bspline.BSpline`, and takes the FOV term from
 ``attitude_from_flat``, ``cos_off_axis`` and ``fov_rate``: none of it shares code with the kernel.
+The collision is checked against the samples' penetration sum (what the kernel adds at its
+samples) and against a dense sampling (what it must find between them).
 """
 
 import numpy as np
@@ -20,6 +22,10 @@ from primer_env.core.trajectory import POS_DEGREE, Trajectory
 from primer_env.observation import HORIZON
 
 CFG = ExpertConfig(weights=CostWeights(jerk=0.01))  # every term of the cost on
+DENSE_SAMPLES = 4001
+#: Clearance (m) above which a pass between samples must be scored clear: the gap test's
+#: uncertainty is far smaller (experts.scoring.GAP_DEPTH).
+CLEAR_ENOUGH = 0.02
 
 
 def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np.ndarray]:
@@ -30,7 +36,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
     slots = [BSpline(c, POS_DEGREE, HORIZON) for c in (*scene.obstacle_ctrl, *scene.agent_ctrl)]
     half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2 + cfg.drone_size / 2 + cfg.margin
     lim, w = cfg.limits, cfg.weights
-    out = {key: [] for key in ("cost", "collision", "violation")}
+    out = {key: [] for key in ("cost", "collision", "violation", "clearance")}
     for action in actions:
         traj = Trajectory.from_action(action, scene.start, 0.0)
         t = np.linspace(0.0, traj.duration, NUM_SAMPLES)
@@ -45,7 +51,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
             rot = attitude_from_flat(s.a, s.yaw)
             rate = fov_rate(cos_off_axis(rot, s.p, centres[:, :n_obs]), cfg.fov_x_deg)
             cost += w.fov * traj.duration * np.sum(weights * rate)
-        collision = 0.0
+        collision, clearance = 0.0, np.inf
         if slots:
             depth = np.min(half[None] - np.abs(s.p[:, None] - centres), axis=-1)
             collision = float(np.sum(np.maximum(depth, 0.0)))
@@ -56,6 +62,11 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
                 later = np.stack([spline(held) for spline in slots], axis=1)
                 depth = np.min(half[None] - np.abs(s.p[-1][None, None] - later), axis=-1)
                 collision += float(np.sum(np.maximum(depth, 0.0)))
+            # Dense: the flight and the hover up to the horizon, every 1.5 ms.
+            dense = np.linspace(0.0, HORIZON, DENSE_SAMPLES)
+            p = traj.sample(np.minimum(dense, traj.duration * (1.0 - 1e-13))).p
+            around = np.stack([spline(dense) for spline in slots], axis=1)
+            clearance = float(np.max(np.abs(p[:, None] - around) - half[None], axis=-1).min())
         # Frame f is rotated by the unobserved yaw: the horizontal norm and the vertical component
         # are held to the per-axis limits (what the expert's NLP bounds).
         excess = [part / limit - 1.0 for x, limit in ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j))
@@ -63,6 +74,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         excess.append(np.abs(s.yaw_rate) / lim.yaw_rate - 1.0)
         out["cost"].append(cost)
         out["collision"].append(collision)
+        out["clearance"].append(clearance)
         out["violation"].append(sum(float(np.where(e > LIMIT_TOL, e, 0.0).sum()) for e in excess))
     return {k: np.array(v) for k, v in out.items()}
 
@@ -89,10 +101,41 @@ def test_the_kernel_matches_the_reference(scenario, kwargs):
             actions[1, :15] = np.tile(agent_obs["agents"][0, :3], 5)
         got = evaluate(agent_obs, actions, CFG)
         want = reference(agent_obs, actions, CFG)
-        for key in ("cost", "collision", "violation"):
+        for key in ("cost", "violation"):
             np.testing.assert_allclose(getattr(got, key), want[key], rtol=1e-7, atol=1e-9, err_msg=key)
-        penalized = want["cost"] + PENALTY * (want["collision"] + want["violation"])
+        assert_collision_sound_and_tight(got.collision, want)
+        penalized = want["cost"] + PENALTY * (got.collision + want["violation"])
         np.testing.assert_allclose(got.score, penalized, rtol=1e-7)
+
+
+def assert_collision_sound_and_tight(collision: np.ndarray, want: dict[str, np.ndarray]) -> None:
+    """At least the samples' penetration; positive wherever the dense sampling touches a box, and
+    equal to the samples' sum wherever it stays clear by :data:`CLEAR_ENOUGH`."""
+    assert np.all(collision >= want["collision"] - 1e-9)
+    assert np.all(collision[want["clearance"] <= 0.0] > 0.0)
+    clear = want["clearance"] > CLEAR_ENOUGH
+    np.testing.assert_allclose(collision[clear], want["collision"][clear], rtol=1e-7, atol=1e-9)
+
+
+def test_a_pass_between_samples_is_a_collision():
+    """Candidates whose samples all lie outside a box that the path crosses between two of them
+    (the test the kernel had before found them clear) collide; near misses that stay clear do not."""
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs, _ = env.reset(seed=3)
+    agent_obs = obs["drone_0"]
+    rng = np.random.default_rng(0)
+    actions = np.clip(rng.normal(0.0, 0.5, (400, 22)), -1.0, 1.0)
+    actions[:, :15] = np.tile(agent_obs["obstacles"][0, :3], 5) + rng.normal(0.0, 0.08, (400, 15))
+    actions[:, 21] = rng.uniform(-1.0, -0.6, 400)  # short and fast: wide gaps between samples
+    actions = np.clip(actions, -1.0, 1.0)
+    got = evaluate(agent_obs, actions, CFG)
+    want = reference(agent_obs, actions, CFG)
+    between = (want["collision"] == 0.0) & (want["clearance"] <= 0.0)
+    near_miss = (want["clearance"] > CLEAR_ENOUGH) & (want["clearance"] < 0.3)
+    assert between.sum() >= 3 and near_miss.sum() >= 3  # the scene exercises both cases
+    assert np.all(got.collision[between] > 0.0)
+    assert np.all(got.collision[near_miss] == 0.0)
+    assert_collision_sound_and_tight(got.collision, want)
 
 
 def test_the_reference_is_not_trivially_satisfied():
