@@ -25,3 +25,9 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  job_logging:             # train.log gets the round summaries (the console has them from tqdm)
+    root:
+      handlers: [file]
+    loggers:
+      tensorboard:         # its event reader's INFO lines are about its own bookkeeping
+        level: WARNING

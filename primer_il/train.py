@@ -7,13 +7,15 @@
 
 Outputs go to ``runs/<date>/<time>/``: ``.hydra/`` (the composed config and overrides),
 ``tb/`` (TensorBoard events: ``tensorboard --logdir runs``), ``shards/`` (the dataset),
-``checkpoints/``, ``state.json`` (progress and each round's numbers), ``curves.png`` and the final
-``policy.pt``. A bad key or value stops the run at start with one line naming it.
+``checkpoints/``, ``state.json`` (progress and each round's numbers), ``curves.png``, the final
+``policy.pt`` and ``train.log`` (each round's summary line, time-stamped, as printed; the console
+also shows the progress bars). A bad key or value stops the run at start with one line naming it.
 """
 
 from __future__ import annotations
 
 import functools
+import logging
 import shutil
 import sys
 from pathlib import Path
@@ -33,6 +35,14 @@ from primer_il.executors import ExecutorConfig, make_executor
 from primer_il.overrides import ConfigError, preflight
 
 CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+#: Writes to ``train.log`` only (configs/train.yaml): the console gets the same lines from tqdm,
+#: which keeps them clear of the progress bars.
+_LOG = logging.getLogger("primer_il.train")  # not __main__ under python -m
+
+
+def _say(line: str) -> None:
+    tqdm.write(line)
+    _LOG.info(line)
 
 
 def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, cfg_yaml: str) -> dict:
@@ -57,23 +67,23 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
             for tag, value in h.get("scalars", {}).items():  # runs from before 2026-12-19 have none
                 rounds.add_scalar(tag, value, h["round"])
         if run.completed_rounds:
-            print(f"resuming {out_dir} after round {run.completed_rounds - 1}")
+            _say(f"resuming {out_dir} after round {run.completed_rounds - 1}")
 
         def log(tag: str, value: float, step: int) -> None:
             (batches if tag.startswith("train/") else rounds).add_scalar(tag, value, step)
 
         def report(history: dict) -> None:
             rounds.flush()
-            tqdm.write(_round_line(history))
+            _say(_round_line(history))
 
         chosen = run.run(log, tqdm, after_round=report, sync=batches.flush)
         batches.close()
         rounds.close()
-        print(f"final policy: round {chosen} (best held-out evaluation)")
+        _say(f"final policy: round {chosen} (best held-out evaluation)")
     finally:
         executor.close()
     plot_curves(Path(out_dir) / "tb", Path(out_dir) / "curves.png")
-    print(f"policy: {Path(out_dir) / 'policy.pt'}")
+    _say(f"policy: {Path(out_dir) / 'policy.pt'}")
     return run.state
 
 

@@ -32,6 +32,9 @@ def test_a_tiny_run_writes_everything(tiny_run):
     assert tags["dagger/beta"][1] == [1.0, 0.0]
     assert (run / "curves.png").stat().st_size > 10_000
     assert (run / ".hydra" / "config.yaml").exists()
+    log = (run / "train.log").read_text()
+    assert "round 0: beta 1.00" in log and "round 1: beta 0.00" in log and "final policy: round" in log
+    assert "[tensorboard]" not in log
 
 
 def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
