@@ -63,11 +63,13 @@ def _segment_speeds(ctrl, duration, seg_mats, out):  # pragma: no cover - compil
     for seg in range(num_seg):
         mat = seg_mats[seg]
         for c in range(3):
-            coef = np.zeros(4)
-            for k in range(4):
-                for j in range(seg_mats.shape[2]):
-                    coef[k] += mat[k, j] * ctrl[seg + j, c]
-            bound = max(abs(coef[1]), abs(coef[1] + coef[2]), abs(coef[1] + 2.0 * coef[2] + 3.0 * coef[3]))
+            a1 = a2 = a3 = 0.0
+            for j in range(seg_mats.shape[2]):
+                q = ctrl[seg + j, c]
+                a1 += mat[1, j] * q
+                a2 += mat[2, j] * q
+                a3 += mat[3, j] * q
+            bound = max(abs(a1), abs(a1 + a2), abs(a1 + 2.0 * a2 + 3.0 * a3))
             out[seg, c] = bound * num_seg / duration
 
 
@@ -129,6 +131,7 @@ def _depth_since(
     pz,
     point,
     centre,
+    stack,
 ):  # pragma: no cover - compiled
     """The collision depth that the sample at ``t`` (the drone at ``(px, py, pz)``, the slot's
     centre in ``centre``) adds for slot ``slot``, recording its clearance in ``last_clear``.
@@ -140,7 +143,8 @@ def _depth_since(
     bound is not positive the interval is halved, down to :data:`GAP_DEPTH` halvings; a midpoint
     inside the box gives its depth, and an interval still uncertain at the last level gives the
     bound's deficit (at most ``rate (b - a) / 2`` of the first interval over ``2 ** GAP_DEPTH``),
-    so a pass between samples is never scored clear.
+    so a pass between samples is never scored clear. ``stack`` ``(GAP_DEPTH + 2, 5)`` is scratch
+    space for the halving (allocated once per call of :func:`score_candidates`).
     """
     clear = _clearance(slot_half, slot, px, py, pz, centre)
     before = last_clear[slot]
@@ -149,7 +153,6 @@ def _depth_since(
         return -clear
     if last_t < 0.0 or before <= 0.0:
         return 0.0
-    stack = np.empty((GAP_DEPTH + 2, 5))  # depth first: at most one pending sibling per level
     _push(stack, 0, last_t, t, before, clear, 0.0)
     top = 1
     worst = 0.0
@@ -240,6 +243,7 @@ def score_candidates(
     last_clear = np.zeros(n)
     last_t = 0.0
     point = np.empty(3)
+    stack = np.empty((GAP_DEPTH + 2, 5))  # _depth_since's, depth first: one sibling per level
     near = np.zeros(n, dtype=np.bool_)
     box_lo = np.empty(3)  # the candidate's control points' box
     box_hi = np.empty(3)
@@ -334,7 +338,7 @@ def score_candidates(
                         continue
                 collision[c] += _depth_since(
                     pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
-                    last_t if i > 0 else -1.0, t, last_clear, px, py, pz, point, centre,
+                    last_t if i > 0 else -1.0, t, last_clear, px, py, pz, point, centre, stack,
                 )  # fmt: skip
             last_t = t
             fov_cost += quad[i] * rate
@@ -350,7 +354,7 @@ def score_candidates(
                 _point(slot_ctrl[o], t, horizon, seg_mats, centre)
                 collision[c] += _depth_since(
                     pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
-                    last_t, t, last_clear, px, py, pz, point, centre,
+                    last_t, t, last_clear, px, py, pz, point, centre, stack,
                 )  # fmt: skip
             last_t = t
         final = 0.0
