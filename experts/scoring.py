@@ -132,6 +132,7 @@ def _depth_since(
     point,
     centre,
     stack,
+    between,
 ):  # pragma: no cover - compiled
     """The collision depth that the sample at ``t`` (the drone at ``(px, py, pz)``, the slot's
     centre in ``centre``) adds for slot ``slot``, recording its clearance in ``last_clear``.
@@ -144,14 +145,15 @@ def _depth_since(
     inside the box gives its depth, and an interval still uncertain at the last level gives the
     bound's deficit (at most ``rate (b - a) / 2`` of the first interval over ``2 ** GAP_DEPTH``),
     so a pass between samples is never scored clear. ``stack`` ``(GAP_DEPTH + 2, 5)`` is scratch
-    space for the halving (allocated once per call of :func:`score_candidates`).
+    space for the halving (allocated once per call of :func:`score_candidates`). With ``between``
+    false only the sample's own penetration is returned.
     """
     clear = _clearance(slot_half, slot, px, py, pz, centre)
     before = last_clear[slot]
     last_clear[slot] = clear
     if clear <= 0.0:
         return -clear
-    if last_t < 0.0 or before <= 0.0:
+    if not between or last_t < 0.0 or before <= 0.0:
         return 0.0
     _push(stack, 0, last_t, t, before, clear, 0.0)
     top = 1
@@ -207,6 +209,7 @@ def score_candidates(
     weights,  # (5,) yaw, final, time, fov, jerk
     cos_half_fov,
     gravity,
+    between,  # also test the time between samples (_depth_since); False: the samples only
 ):  # pragma: no cover - compiled
     """Per candidate: ``cost, collision, violation, peak_ratio``, each ``(k,)``."""
     k = actions.shape[0]
@@ -338,7 +341,7 @@ def score_candidates(
                         continue
                 collision[c] += _depth_since(
                     pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
-                    last_t if i > 0 else -1.0, t, last_clear, px, py, pz, point, centre, stack,
+                    last_t if i > 0 else -1.0, t, last_clear, px, py, pz, point, centre, stack, between,
                 )  # fmt: skip
             last_t = t
             fov_cost += quad[i] * rate
@@ -354,7 +357,7 @@ def score_candidates(
                 _point(slot_ctrl[o], t, horizon, seg_mats, centre)
                 collision[c] += _depth_since(
                     pos, T, drone_speeds, slot_ctrl, o, slot_speeds, slot_half, seg_mats, horizon,
-                    last_t, t, last_clear, px, py, pz, point, centre, stack,
+                    last_t, t, last_clear, px, py, pz, point, centre, stack, between,
                 )  # fmt: skip
             last_t = t
         final = 0.0

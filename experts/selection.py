@@ -13,7 +13,9 @@ section 9) on samples of each candidate in frame f (the loop over samples is com
                 samples in a row, the depth of any pass into a box between them: the clearance
                 cannot change faster than a bound on the relative speed, so an interval is
                 proven clear or halved until it is (experts.scoring.GAP_DEPTH); a candidate is
-                collision-free only if every instant is, not just every sample
+                collision-free only if every instant is, not just every sample (:func:`evaluate`
+                tests every candidate so; :func:`select` only those it tries, best first, which
+                gives the same pick)
     violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
                 (excesses below experts.scoring.LIMIT_TOL, the solver's tolerance, not counted)
 
@@ -167,8 +169,9 @@ class _Measured(NamedTuple):
     peak_ratio: FloatArray
 
 
-def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
-    """``cost, collision, violation, peak_ratio`` of each action (the compiled loop does the work)."""
+def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool = True) -> _Measured:
+    """``cost, collision, violation, peak_ratio`` of each action (the compiled loop does the work);
+    ``between=False`` tests collisions at the samples only (see :func:`_verified_best`)."""
     bp, by = _basis_tables()
     lim, w = cfg.limits, cfg.weights
     st = scene.start
@@ -192,6 +195,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig) -> _Measured:
             np.array([w.yaw, w.final, w.time, w.fov, w.jerk], dtype=float),
             float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
             GRAVITY,
+            between,
         )
     )
 
@@ -298,7 +302,7 @@ def select_checked(
 
 def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs) -> Choice:
     """The best of ``actions`` and of their retimed (or slowed-down) copies, and its feasibility."""
-    measured = _measure(scene, actions, cfg)
+    measured = _measure(scene, actions, cfg, between=False)
     if repairs.retime:
         copies = retimed(actions, measured.peak_ratio, repairs.shrink)
     else:
@@ -306,12 +310,37 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
         factor = np.maximum(measured.peak_ratio[slow] * STRETCH_MARGIN, 1.0)
         copies = retimed(actions[slow], factor, repairs.shrink)
     if len(copies):  # score the copies too, then rank all together
-        extra = _measure(scene, copies, cfg)
+        extra = _measure(scene, copies, cfg, between=False)
         actions = np.concatenate([actions, copies])
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
-    best = _ranked(measured).best
+    best, measured = _verified_best(scene, actions, measured, cfg)
     collides = measured.collision[best] > 0.0 and not _starts_inside(scene, cfg)
     return Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
+
+
+def _verified_best(
+    scene: Scene, actions: FloatArray, sampled: _Measured, cfg: ExpertConfig
+) -> tuple[int, _Measured]:
+    """The candidate that ranking with the whole collision test would pick (:func:`_ranked`), and
+    the measurements it was picked on, from ``sampled``, measured at the samples only.
+
+    The test between samples costs more than the rest of the scoring, and only the pick needs it:
+    the candidates clear at their samples are tried in the order of their score (ties: the lower
+    index, as ``argmin``), each tested between its samples, and the first that passes is the
+    pick. Only when none passes is every candidate tested, as the least-colliding pick needs every
+    depth. The pick is the same as with every candidate tested.
+    """
+    score = sampled.cost + PENALTY * (sampled.collision + sampled.violation)
+    clear_at_samples = sampled.collision <= 0.0
+    collision = sampled.collision.copy()
+    for i in np.argsort(np.where(clear_at_samples, score, np.inf), kind="stable"):
+        if not clear_at_samples[i]:
+            break
+        collision[i] = _measure(scene, actions[i : i + 1], cfg).collision[0]
+        if collision[i] <= 0.0:
+            return int(i), sampled._replace(collision=collision)
+    full = _measure(scene, actions, cfg)
+    return _ranked(full).best, full
 
 
 def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:

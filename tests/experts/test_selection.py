@@ -192,3 +192,31 @@ def test_the_jerk_term_is_scored_like_the_experts():
     )
     np.testing.assert_allclose(with_jerk, label.costs[0], rtol=0.02)
     assert with_jerk > without + 1.0  # the term is there, not a rounding of the others
+
+
+def test_testing_only_the_pick_between_samples_picks_as_testing_every_candidate():
+    """The selection tests the time between samples only on the candidates it tries, best first:
+    the pick must be the one that ranking with every candidate tested gives, including where the
+    samples alone would have picked another (a pass between samples)."""
+    from experts.selection import _measure, _ranked, _verified_best
+
+    env = primer_env.parallel_env(
+        scenario="position_exchange", num_drones=6, num_obstacles=3, perception="oracle"
+    )
+    rng = np.random.default_rng(2)
+    checked = differs = 0
+    for seed in range(4):
+        obs, _ = env.reset(seed=seed)
+        for agent_obs in obs.values():
+            scene = scene_from_observation(agent_obs)
+            actions = np.clip(rng.normal(0.0, 0.4, (24, 22)), -1.0, 1.0)
+            targets = np.concatenate([agent_obs["obstacles"][:2, :3], agent_obs["agents"][:2, :3]])
+            for k, target in enumerate(targets):  # some through or past the nearest boxes
+                actions[k, :15] = np.clip(np.tile(target, 5) + rng.normal(0.0, 0.1, 15), -1.0, 1.0)
+            sampled = _measure(scene, actions, CFG, between=False)
+            best, measured = _verified_best(scene, actions, sampled, CFG)
+            assert best == _ranked(_measure(scene, actions, CFG)).best
+            assert measured.collision[best] == _measure(scene, actions[best : best + 1], CFG).collision[0]
+            checked += 1
+            differs += best != _ranked(sampled).best
+    assert checked == 24 and differs >= 1, differs
