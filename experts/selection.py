@@ -325,20 +325,27 @@ def _verified_best(
     the measurements it was picked on, from ``sampled``, measured at the samples only.
 
     The test between samples costs more than the rest of the scoring, and only the pick needs it:
-    the candidates clear at their samples are tried in the order of their score (ties: the lower
-    index, as ``argmin``), each tested between its samples, and the first that passes is the
-    pick. Only when none passes is every candidate tested, as the least-colliding pick needs every
-    depth. The pick is the same as with every candidate tested.
+    the best-scored candidate clear at its samples is tested first, and is the pick if it passes.
+    If not, every candidate clear at its samples is tested in one call, and the best that passes
+    is the pick (ties: the lower index, as ``argmin``). Only when none passes is every candidate
+    tested, as the least-colliding pick needs every depth. The pick is the same as with every
+    candidate tested.
     """
     score = sampled.cost + PENALTY * (sampled.collision + sampled.violation)
     clear_at_samples = sampled.collision <= 0.0
-    collision = sampled.collision.copy()
-    for i in np.argsort(np.where(clear_at_samples, score, np.inf), kind="stable"):
-        if not clear_at_samples[i]:
-            break
-        collision[i] = _measure(scene, actions[i : i + 1], cfg).collision[0]
-        if collision[i] <= 0.0:
-            return int(i), sampled._replace(collision=collision)
+    if clear_at_samples.any():
+        collision = sampled.collision.copy()
+        first = int(np.argmin(np.where(clear_at_samples, score, np.inf)))
+        collision[first] = _measure(scene, actions[first : first + 1], cfg).collision[0]
+        if collision[first] <= 0.0:
+            return first, sampled._replace(collision=collision)
+        rest = np.flatnonzero(clear_at_samples)
+        rest = rest[rest != first]
+        if len(rest):
+            collision[rest] = _measure(scene, actions[rest], cfg).collision
+        free = clear_at_samples & (collision <= 0.0)
+        if free.any():
+            return int(np.argmin(np.where(free, score, np.inf))), sampled._replace(collision=collision)
     full = _measure(scene, actions, cfg)
     return _ranked(full).best, full
 
