@@ -331,11 +331,11 @@ def _verified_best(
     tested, as the least-colliding pick needs every depth. The pick is the same as with every
     candidate tested.
     """
-    score = sampled.cost + PENALTY * (sampled.collision + sampled.violation)
-    clear_at_samples = sampled.collision <= 0.0
+    ranked = _ranked(sampled)  # its best is the best-scored candidate clear at its samples, if any
+    score, clear_at_samples = ranked.score, sampled.collision <= 0.0
     if clear_at_samples.any():
         collision = sampled.collision.copy()
-        first = int(np.argmin(np.where(clear_at_samples, score, np.inf)))
+        first = ranked.best
         collision[first] = _measure(scene, actions[first : first + 1], cfg).collision[0]
         if collision[first] <= 0.0:
             return first, sampled._replace(collision=collision)
