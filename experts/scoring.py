@@ -9,8 +9,12 @@ collision depth, limit excess and peak limit ratio (the quantities are defined i
 
 It is compiled with Numba because a replan scores only a handful of
 short candidates: as NumPy array code the work is a hundred small calls whose fixed overhead,
-not arithmetic, is the cost (about 0.5 ms against about 0.03 ms here). The first call in a fresh
-environment compiles it (a few seconds, then cached on disk).
+not arithmetic, is the cost (about 0.5 ms against about 0.03 ms here). For the same reason the
+helpers called per sample and slot are inlined into the loop (``inline="always"``, in Numba's IR):
+called, their argument passing cost as much as their arithmetic, and a sample-only score of 12
+candidates in a crowded 8-drone exchange took 0.33-0.42 ms against 0.20-0.23 ms inlined (the
+same numbers, bit for bit). The first call in a fresh environment compiles it (a few seconds,
+then cached on disk).
 """
 
 from __future__ import annotations
@@ -35,7 +39,7 @@ HOLD_SAMPLES = 12
 GAP_DEPTH = 7
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _point(ctrl, t, duration, seg_mats, out):  # pragma: no cover - compiled
     """Point at time ``t`` (held after ``duration``) of the spline with control points ``ctrl``
     ``(10, 3)`` over ``[0, duration]``, written into ``out``."""
@@ -73,7 +77,7 @@ def _segment_speeds(ctrl, duration, seg_mats, out):  # pragma: no cover - compil
             out[seg, c] = bound * num_seg / duration
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _interval_rate(drone_speeds, T, slot_speeds, horizon, a, b):  # pragma: no cover - compiled
     """A bound on how fast the drone-slot clearance changes on ``[a, b]``: per axis the largest
     speed bounds of the segments the interval touches (the drone's up to ``T``, the slot's up to
@@ -95,7 +99,7 @@ def _interval_rate(drone_speeds, T, slot_speeds, horizon, a, b):  # pragma: no c
     return rate
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _clearance(slot_half, slot, px, py, pz, centre):  # pragma: no cover - compiled
     """Signed clearance of the point (px, py, pz) from slot ``slot``'s inflated box around
     ``centre``: the largest per-axis gap, negative inside (minus the penetration depth). It is
@@ -107,12 +111,12 @@ def _clearance(slot_half, slot, px, py, pz, centre):  # pragma: no cover - compi
     )
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _push(stack, row, a, b, s_a, s_b, level):  # pragma: no cover - compiled
     stack[row, 0], stack[row, 1], stack[row, 2], stack[row, 3], stack[row, 4] = a, b, s_a, s_b, level
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, inline="always")
 def _depth_since(
     pos,
     T,
