@@ -28,6 +28,12 @@ class ExpertConfig:
         drone_size: full edge of the drone's box (m).
         margin: extra inflation of every obstacle and drone box (m): the localization-error bounds
             of both sides plus the error of the observation's fitted predictions.
+        prediction_margin: further inflation of the obstacles' boxes only (m): room for what the
+            tracks' predictions miss. An obstacle is predicted by extrapolating a fit of its noisy
+            detections, which misses a trefoil by 0.10 m (median) over the next 0.5 s and 0.30 m
+            over 1 s even when the track is fresh; the other drones' trajectories are shared
+            exactly and need only ``margin``. ``0`` (the default): 0.05 and 0.1 m did not make
+            the student's exchanges measurably safer (docs/results/README.md, 2026-12-20).
         time_factor: PARM's total time as a multiple of the double-integrator minimum time.
         fov_x_deg: the camera's horizontal field of view (the FOV cost's cone).
         fov_samples: Simpson samples of the FOV integral (odd, >= 3).
@@ -45,6 +51,7 @@ class ExpertConfig:
     planning_radius: float = 10.0
     drone_size: float = 0.2
     margin: float = 0.15
+    prediction_margin: float = 0.0
     time_factor: float = 1.1
     fov_x_deg: float = 76.0
     fov_samples: int = 15
@@ -63,8 +70,10 @@ class ExpertConfig:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {val!r}")
-        if not (np.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"margin must be a finite number >= 0 m, got {self.margin!r}")
+        for name in ("margin", "prediction_margin"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0 m, got {val!r}")
         if self.time_factor < 1.0:
             raise ValueError(
                 f"time_factor must be >= 1 (a multiple of the minimum time), got {self.time_factor}"

@@ -19,7 +19,7 @@ from experts.guesses import (
     yaw_guess,
 )
 from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
-from experts.scene import Scene, scene_from_observation
+from experts.scene import Scene, inflated_half_sizes, scene_from_observation
 from primer_env.core.bspline import BSpline
 from primer_env.core.trajectory import (
     ACTION_DIM,
@@ -110,8 +110,7 @@ class Expert:
         """Per slot (obstacles, then agents): control points, inflated half-extents, speeds."""
         cfg = self.cfg
         ctrl = np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]).reshape(-1, 10, 3)
-        size = np.concatenate([scene.obstacle_size, scene.agent_size]).reshape(-1, 3)
-        half = size / 2.0 + cfg.drone_size / 2.0 + cfg.margin
+        half = inflated_half_sizes(scene, cfg).reshape(-1, 3)
         # Per-axis speed bound of each prediction: its derivative's control points bound it.
         speed = np.array(
             [np.abs(BSpline(c, POS_DEGREE, HORIZON).derivative().ctrl).max(axis=0) for c in ctrl]

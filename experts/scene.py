@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from experts.config import ExpertConfig
 from primer_env.core.trajectory import (
     ACC_SCALE,
     GOAL_SCALE,
@@ -82,3 +83,14 @@ def scene_from_observation(obs: dict) -> Scene:
     for group in ("obstacles", "agents"):
         decoded[group] = decode_ctrl(arrays[group][arrays[f"{group}_mask"] > 0.5])
     return Scene(start, own[7:10] * GOAL_SCALE, *decoded["obstacles"], *decoded["agents"])
+
+
+def inflated_half_sizes(scene: Scene, cfg: ExpertConfig) -> FloatArray:
+    """Half edges ``(k + n, 3)`` of the boxes a trajectory must keep its centre out of, obstacles
+    first, then agents: each slot's half size plus half the drone's and ``cfg.margin``, and for
+    the obstacles ``cfg.prediction_margin`` more (their centres are extrapolated from noisy
+    detections; the agents' are the trajectories they shared). The expert's constraints and the
+    selection's collision test use the same boxes."""
+    half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + cfg.drone_size / 2.0 + cfg.margin
+    half[: len(scene.obstacle_size)] += cfg.prediction_margin
+    return half

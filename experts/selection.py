@@ -73,7 +73,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from experts.config import ExpertConfig
-from experts.scene import Scene, scene_from_observation
+from experts.scene import Scene, inflated_half_sizes, scene_from_observation
 from experts.scoring import score_candidates
 from experts.smoothing import smoothed
 from primer_env.core.bspline import BSpline, segment_matrices
@@ -358,6 +358,6 @@ def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:
 
 
 def _half_sizes(scene: Scene, cfg: ExpertConfig) -> FloatArray:
-    """Half edges of every obstacle and drone box, inflated like the expert's (half the drone's
-    size plus the margin): the boxes the collision test uses."""
-    return np.concatenate([scene.obstacle_size, scene.agent_size]) / 2.0 + cfg.drone_size / 2.0 + cfg.margin
+    """Half edges of every obstacle and drone box, inflated like the expert's: the boxes the
+    collision test uses (:func:`experts.scene.inflated_half_sizes`)."""
+    return inflated_half_sizes(scene, cfg)

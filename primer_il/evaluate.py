@@ -13,7 +13,9 @@ the candidates proposed for the reflected observation (:mod:`primer_il.inference
 ``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
 in the planner: an expert's objective, or the student's selection score (use the weights it was
-trained with). The reported ``cost`` keeps the default weights
+trained with). ``prediction_margin=...`` (m) replaces the planner's extra inflation of the obstacles'
+boxes (:class:`experts.config.ExpertConfig`), the expert's or the student's selection's; ``0``
+plans on the tracks' predictions as they are. The reported ``cost`` keeps the default weights
 (:class:`primer_env.core.cost.CostWeights`), so figures stay comparable across planners. Seeds are
 ``seed .. seed+episodes-1`` (the default ``seed`` is the training runs' first held-out seed).
 ``scenario``, ``num_drones`` and ``num_obstacles`` set those env fields; any other env field is
@@ -65,6 +67,7 @@ class EvaluateConfig:
     num_obstacles: int | None = None
     env: EnvSchema = field(default_factory=EnvSchema)
     weights: WeightOverrides = field(default_factory=WeightOverrides)
+    prediction_margin: float | None = None  # the planner's obstacle inflation for prediction error (m)
     episodes: int = 20
     seed: int = 1_000_000_000
     torch_threads: int = 1
@@ -85,6 +88,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.shrink,
         given(cfg.weights),
         cfg.mirror,
+        cfg.prediction_margin,
     )
 
 
@@ -100,6 +104,7 @@ def build_planner(
     shrink: bool = False,
     weights: dict[str, float] | None = None,
     mirror: bool | None = None,
+    prediction_margin: float | None = None,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing`` and
     ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`;
@@ -107,7 +112,8 @@ def build_planner(
     :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
     ``configs/expert/`` with ``num_trajs`` solutions per replan, default 1). The student proposes
     its checkpoint's K candidates (twice that with the mirror): ``num_trajs``, if given, must be
-    that K. ``weights`` replaces some of the cost weights: the expert's, or those of the student's
+    that K. ``weights`` replaces some of the cost weights and ``prediction_margin`` the obstacles'
+    extra inflation (:class:`~experts.config.ExpertConfig`): the expert's, or those of the student's
     selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
@@ -119,8 +125,11 @@ def build_planner(
         smoothing = SMOOTHING if smoothing is None else smoothing
         mirror = MIRROR if mirror is None else mirror
         selection = None
-        if weights:
-            selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights))
+        if weights or prediction_margin is not None:
+            settings = {"weights": dataclasses.replace(CostWeights(), **weights)}
+            if prediction_margin is not None:
+                settings["prediction_margin"] = prediction_margin
+            selection = ExpertConfig(**settings)
         policy = load_policy(checkpoint)
         k = policy.config.num_candidates
         if num_trajs is not None and num_trajs != k:
@@ -144,6 +153,8 @@ def build_planner(
 
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
     data["weights"] = {**data.get("weights", {}), **weights}
+    if prediction_margin is not None:
+        data["prediction_margin"] = prediction_margin
     trajs = 1 if num_trajs is None else num_trajs
     return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": trajs})))
 

@@ -16,6 +16,7 @@ limits:                 # the paper's benchmark limits (per axis)
 planning_radius: 10.0   # m
 drone_size: 0.2         # m, full edge
 margin: 0.15            # m, localization bounds + prediction-fit error
+prediction_margin: 0.0  # m, obstacles only: the tracks' prediction error (see ExpertConfig)
 time_factor: 1.1        # PARM only
 fov_x_deg: 76.0
 fov_samples: 15         # Simpson samples (odd; PANTHER used 14)

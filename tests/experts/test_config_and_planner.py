@@ -31,6 +31,7 @@ def test_config_files_build_the_expert(name: str) -> None:
         ({"fov_samples": 28}, "fov_samples"),
         ({"max_cpu_time": -1.0}, "max_cpu_time"),
         ({"margin": float("nan")}, "margin"),
+        ({"prediction_margin": -0.1}, "prediction_margin"),
         ({"time_factor": 0.5}, "time_factor"),
         ({"colour": 1}, "colour"),
     ],

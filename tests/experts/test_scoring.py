@@ -12,7 +12,7 @@ import pytest
 
 import primer_env
 from experts.config import ExpertConfig
-from experts.scene import scene_from_observation
+from experts.scene import inflated_half_sizes, scene_from_observation
 from experts.scoring import HOLD_SAMPLES, LIMIT_TOL
 from experts.selection import NUM_SAMPLES, PENALTY, evaluate
 from primer_env.core.bspline import BSpline
@@ -21,7 +21,7 @@ from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate
 from primer_env.core.trajectory import POS_DEGREE, Trajectory
 from primer_env.observation import HORIZON
 
-CFG = ExpertConfig(weights=CostWeights(jerk=0.01))  # every term of the cost on
+CFG = ExpertConfig(weights=CostWeights(jerk=0.01), prediction_margin=0.05)  # every term and margin on
 DENSE_SAMPLES = 4001
 #: Clearance (m) above which a pass between samples must be scored clear: the gap test's
 #: uncertainty is far smaller (experts.scoring.GAP_DEPTH).
@@ -35,6 +35,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
     weights /= 3.0 * (NUM_SAMPLES - 1)
     slots = [BSpline(c, POS_DEGREE, HORIZON) for c in (*scene.obstacle_ctrl, *scene.agent_ctrl)]
     half = np.concatenate([scene.obstacle_size, scene.agent_size]) / 2 + cfg.drone_size / 2 + cfg.margin
+    half[: len(scene.obstacle_size)] += cfg.prediction_margin  # the obstacles' predictions' error
     lim, w = cfg.limits, cfg.weights
     out = {key: [] for key in ("cost", "collision", "violation", "clearance")}
     for action in actions:
@@ -136,6 +137,20 @@ def test_a_pass_between_samples_is_a_collision():
     assert np.all(got.collision[between] > 0.0)
     assert np.all(got.collision[near_miss] == 0.0)
     assert_collision_sound_and_tight(got.collision, want)
+
+
+def test_only_the_obstacles_get_the_prediction_margin():
+    """The agents' trajectories are shared exactly: their boxes grow by the margin only."""
+    env = primer_env.parallel_env(scenario="random", num_drones=3, num_obstacles=3, perception="oracle")
+    obs, _ = env.reset(seed=11)
+    scene = scene_from_observation(obs["drone_0"])
+    k, n = scene.shape
+    assert k > 0 and n > 0
+    plain = inflated_half_sizes(scene, ExpertConfig(prediction_margin=0.0))
+    grown = inflated_half_sizes(scene, ExpertConfig(prediction_margin=0.3))
+    np.testing.assert_allclose(plain[:k], scene.obstacle_size / 2 + 0.1 + 0.15)
+    np.testing.assert_allclose(grown[:k] - plain[:k], 0.3)
+    np.testing.assert_array_equal(grown[k:], plain[k:])
 
 
 def test_the_reference_is_not_trivially_satisfied():

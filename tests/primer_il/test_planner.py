@@ -101,3 +101,12 @@ def test_weight_overrides_reach_the_selection_and_the_experts():
 def test_the_mirror_option_reaches_the_network_from_evaluate():
     assert make_planner(EvaluateConfig()).network.mirror is True  # what flies by default
     assert make_planner(EvaluateConfig(mirror=False)).network.mirror is False
+
+
+def test_a_prediction_margin_reaches_the_selection_and_the_experts():
+    student = make_planner(EvaluateConfig(prediction_margin=0.0))
+    assert student.selection_config.prediction_margin == 0.0
+    assert student.selection_config.weights == CostWeights()  # the other settings keep their defaults
+    expert = make_planner(EvaluateConfig(planner="parm_star", prediction_margin=0.3))
+    assert expert.expert.cfg.prediction_margin == 0.3
+    assert expert.expert.cfg.margin == 0.15  # the yaml's, untouched
