@@ -297,10 +297,14 @@ def _radius(s: SuiteSettings, n: int) -> float:
 
 
 def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
-    """Median per-drone planner time and mean deconfliction-check time per plan, in ms."""
+    """Median per-drone planner time and mean deconfliction-check time per plan, in ms, over
+    ``swarm_time`` seconds of an exchange. A collision does not end the episode here: it would
+    cut the timing short to the crowded first seconds (the 8-drone exchange of seed 3,000,000,000
+    hits an obstacle at 3.3 s), and the figure would depend on when it happened."""
     planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
-              "radius": _radius(s, n), "max_time": s.swarm_time}  # fmt: skip
+              "radius": _radius(s, n), "max_time": s.swarm_time,
+              "terminate_on_collision": False}  # fmt: skip
     env = primer_env.parallel_env(**env_kwargs(fields))
     obs, infos = env.reset(seed=s.seed)
     planner.warm_up(obs)
