@@ -253,29 +253,39 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
 
 def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     """Expert and student compute on the same observations, then the student's full replanning
-    step (network share + selection + deconfliction check) per drone in swarms of growing size."""
+    step (network share + selection + deconfliction check) per drone in swarms of growing size.
+
+    The planners take turns on each observation (the student, then each expert), so a drift of
+    the machine's speed during the run (tens of percent over minutes on a shared VM) slows them
+    alike and the ratio holds; timed one after the other, a drift between the phases moved it.
+    The student is run once untimed before it is timed on each observation (see below)."""
     torch.set_num_threads(1)
     student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
     # Decision states of PRIMER-flown episodes of the suite's scenario.
     observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student)
     student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
-    student_ms = []
-    for obs in observations:
+    experts = {trajs: build_planner("parm_star", trajs).expert for trajs in s.expert_trajs}
+    for expert in experts.values():
+        expert.solve(observations[0])  # builds the NLPs (once per problem shape)
+    student_ms: list[float] = []
+    expert_ms: dict[int, list[float]] = {trajs: [] for trajs in experts}
+    for i, obs in enumerate(observations):
+        # An untimed run first: the expert's solve before it evicts the network's weights from the
+        # caches, where on board (the student alone) they stay; timed cold, PRIMER took 1.1 ms
+        # against 0.6-0.7 ms.
+        student.choose(obs, student.propose([obs])[0])
         t0 = time.perf_counter()
         student.choose(obs, student.propose([obs])[0])
         student_ms.append(1e3 * (time.perf_counter() - t0))
+        for trajs, expert in experts.items():
+            expert_ms[trajs].append(1e3 * expert.solve(obs).solve_time)
+        progress(f"observation {i + 1}/{len(observations)}")
     nan = float("nan")  # a column that does not apply to the row
     mirrored = " + 6 mirrored" if student.network.mirror else ""
     rows = [{"what": f"PRIMER (K = 6{mirrored}, {s.precision}), network + selection", "drones": 1,
              "median_ms": float(np.median(student_ms)), "ratio": 1.0,
              "network_selection_ms": float(np.median(student_ms)), "check_ms": nan}]  # fmt: skip
-    for trajs in s.expert_trajs:
-        expert = build_planner("parm_star", trajs).expert  # an ExpertPlanner's Expert
-        expert.solve(observations[0])  # builds the NLPs (once per problem shape)
-        times = []
-        for i, obs in enumerate(observations):
-            times.append(1e3 * expert.solve(obs).solve_time)
-            progress(f"PARM* x{trajs} solve {i + 1}/{len(observations)}")
+    for trajs, times in expert_ms.items():
         med = float(np.median(times))
         what = f"PARM* ({trajs} trajector{'y' if trajs == 1 else 'ies'})"
         rows.append({"what": what, "drones": 1, "median_ms": med,
