@@ -181,7 +181,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool
             np.concatenate([st.v, st.a, [st.yaw_rate]]),
             scene.goal,
             np.concatenate([scene.obstacle_ctrl, scene.agent_ctrl]),
-            _half_sizes(scene, cfg),
+            inflated_half_sizes(scene, cfg),  # the expert's boxes
             len(scene.obstacle_ctrl),
             bp,
             by,
@@ -354,10 +354,4 @@ def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:
     """Whether the start (the origin of frame f) is already inside an inflated box: then every
     candidate collides at its first sample, and the least-penetrating one is the way out."""
     centres = np.concatenate([scene.obstacle_ctrl[:, 0], scene.agent_ctrl[:, 0]])  # at t = 0
-    return bool(np.any(np.all(np.abs(centres) < _half_sizes(scene, cfg), axis=1)))
-
-
-def _half_sizes(scene: Scene, cfg: ExpertConfig) -> FloatArray:
-    """Half edges of every obstacle and drone box, inflated like the expert's: the boxes the
-    collision test uses (:func:`experts.scene.inflated_half_sizes`)."""
-    return inflated_half_sizes(scene, cfg)
+    return bool(np.any(np.all(np.abs(centres) < inflated_half_sizes(scene, cfg), axis=1)))

@@ -20,6 +20,7 @@ import numpy as np
 
 import experts.selection as sel
 from experts.config import ExpertConfig
+from experts.scene import inflated_half_sizes
 from primer_env.core.trajectory import POS_SCALE, action_from_duration
 from primer_il.checkpoint import load_policy
 from primer_il.evaluation import fly
@@ -46,7 +47,7 @@ def escapes(scene, cfg, actions):
     """Moves of 0.6-1.2 m straight away from the box the start is inside, 45 deg either side of
     that and vertically, each in 1-1.6 s, with the first candidate's yaw."""
     centres = np.concatenate([scene.obstacle_ctrl[:, 0], scene.agent_ctrl[:, 0]])
-    inside = np.all(np.abs(centres) < sel._half_sizes(scene, cfg), axis=1)
+    inside = np.all(np.abs(centres) < inflated_half_sizes(scene, cfg), axis=1)
     c = centres[np.argmax(inside)]
     away = -c / max(np.linalg.norm(c), 1e-6)
     dirs = []
