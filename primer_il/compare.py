@@ -1,7 +1,8 @@
 """Compare planners flown on the same seeds: ``python -m primer_il.compare REF.json OTHER.json ...``.
 
 Each file is an output of ``python -m primer_il.evaluate ... output=FILE``. For every file this
-prints its summary (episodes, success, travel, mean and median cost, the cost's terms), and the
+prints its summary (episodes, success, travel over the episodes in which every drone arrived,
+mean and median cost, the cost's terms), and the
 per-seed difference of its cost from ``REF``'s on the seeds that both hold: the mean with its
 standard error, over all common seeds and over those where both planners succeeded. The closed
 loop makes single episodes' costs noisy (the final-position term alone varies by several points
@@ -19,6 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from primer_il.evaluation import mean_travel_time
+
+#: The episode fields that the comparison reads.
+REQUIRED = ("seed", "cost", "success", "travel_time", "all_arrived")
 #: The cost's terms that the summary lists (``primer_env.core.metrics``).
 TERMS = ("cost_time", "cost_final", "cost_fov", "cost_yaw")
 
@@ -26,7 +31,8 @@ TERMS = ("cost_time", "cost_final", "cost_fov", "cost_yaw")
 @dataclass(frozen=True)
 class Paired:
     """The per-seed cost difference ``other - ref`` on ``n`` common seeds: mean, standard error
-    (0 when n < 2) and the mean as a percentage of ``ref``'s mean cost on those seeds."""
+    (0 when n < 2) and the mean as a percentage of the magnitude of ``ref``'s mean cost on those
+    seeds (NaN when that is 0)."""
 
     n: int
     mean: float
@@ -41,6 +47,10 @@ def load_episodes(path: str | Path) -> dict[int, dict[str, float]]:
         raise ValueError(f"{str(path)!r} does not exist (expected a primer_il.evaluate output=FILE)")
     try:
         episodes = json.loads(path.read_text())["episodes"]
+        for e in episodes:
+            missing = [k for k in REQUIRED if k not in e]
+            if missing:
+                raise KeyError(f"an episode lacks {', '.join(missing)}")
         return {int(e["seed"]): e for e in episodes}
     except (json.JSONDecodeError, KeyError, TypeError) as exc:
         raise ValueError(f"{str(path)!r} is not a primer_il.evaluate output file ({exc!r})") from None
@@ -58,7 +68,10 @@ def paired(ref: dict[int, dict], other: dict[int, dict], both_succeeded: bool = 
     mean = float(diff.mean())
     base = float(np.mean([ref[s]["cost"] for s in seeds]))
     stderr = float(diff.std(ddof=1) / np.sqrt(len(diff))) if len(diff) > 1 else 0.0
-    return Paired(len(diff), mean, stderr, 100.0 * mean / base)
+    # Of the reference's magnitude: a negative mean cost (the FOV term can outweigh the rest in
+    # clutter) would flip the sign of the percentage.
+    percent = 100.0 * mean / abs(base) if base != 0 else float("nan")
+    return Paired(len(diff), mean, stderr, percent)
 
 
 def summary_line(name: str, episodes: dict[int, dict]) -> str:
@@ -67,7 +80,8 @@ def summary_line(name: str, episodes: dict[int, dict]) -> str:
     terms = ", ".join(f"{t[5:]} {np.mean([e.get(t, np.nan) for e in values]):.2f}" for t in TERMS)
     return (
         f"{name}: {len(values)} episodes, success {np.mean([e['success'] for e in values]):.1%}, "
-        f"travel {np.mean([e['travel_time'] for e in values]):.2f} s, cost mean {cost.mean():.2f} "
+        f"travel {mean_travel_time(values):.2f} s (the {sum(bool(e['all_arrived']) for e in values)} "
+        f"arrived), cost mean {cost.mean():.2f} "
         f"/ median {np.median(cost):.2f} ({terms})"
     )
 

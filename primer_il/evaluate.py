@@ -25,7 +25,6 @@ plans on the tracks' predictions as they are. The reported ``cost`` keeps the de
 from __future__ import annotations
 
 import dataclasses
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,6 +35,7 @@ from omegaconf import OmegaConf
 from experts.config import ExpertConfig
 from primer_env.config import EnvConfig
 from primer_env.core.cost import CostWeights
+from primer_il import jsonfile
 from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
 from primer_il.inference import DEFAULT_PRECISION
 from primer_il.overrides import ConfigError, compose_checked
@@ -151,12 +151,26 @@ def build_planner(
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 
+    return ExpertPlanner(Expert(expert_config(name, num_trajs, weights, prediction_margin)))
+
+
+def expert_config(
+    name: str,
+    num_trajs: int | None = None,
+    weights: dict[str, float] | None = None,
+    prediction_margin: float | None = None,
+) -> ExpertConfig:
+    """The expert ``parm`` or ``parm_star`` as :func:`build_planner` flies it: its file in
+    ``configs/expert/``, ``num_trajs`` solutions per replan (default 1), ``weights`` and
+    ``prediction_margin`` replacing the file's."""
+    if name not in ("parm", "parm_star"):
+        raise ValueError(f"expert must be 'parm' or 'parm_star', got {name!r}")
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
-    data["weights"] = {**data.get("weights", {}), **weights}
+    data["weights"] = {**data.get("weights", {}), **(weights or {})}
     if prediction_margin is not None:
         data["prediction_margin"] = prediction_margin
     trajs = 1 if num_trajs is None else num_trajs
-    return ExpertPlanner(Expert(ExpertConfig.from_dict({**data, "num_trajs": trajs})))
+    return ExpertConfig.from_dict({**data, "num_trajs": trajs})
 
 
 #: Environment fields that are top-level settings here (``scenario=...``, not ``env.scenario=...``).
@@ -221,9 +235,14 @@ def main(argv: list[str] | None = None) -> None:
     print("|---" * (len(SUMMARY_KEYS) + 1) + "|")
     for res in results:
         print(f"| {int(res['seed'])} | " + " | ".join(f"{res[k]:.3g}" for k in SUMMARY_KEYS) + " |")
-    print("| mean | " + " | ".join(f"{summary[k]:.3g}" for k in SUMMARY_KEYS) + " |")
+    print("| summary | " + " | ".join(f"{summary[k]:.3g}" for k in SUMMARY_KEYS) + " |")
+    print(
+        f"summary: means over the {cfg.episodes} episodes, except travel_time (over the "
+        f"{int(summary['arrived'])} in which every drone arrived) and compute_time_median_ms (the "
+        "median of the episodes' medians)"
+    )
     if cfg.output:
-        Path(cfg.output).write_text(json.dumps({"summary": summary, "episodes": results}, indent=1))
+        Path(cfg.output).write_text(jsonfile.dumps({"summary": summary, "episodes": results}))
         print(f"wrote {cfg.output}")
 
 

@@ -57,10 +57,15 @@ def fly(
 
 
 def decision_states(
-    env_kwargs: dict, count: int, seed: int = 0, planner: Planner | None = None
+    env_kwargs: dict,
+    count: int,
+    seed: int = 0,
+    planner: Planner | None = None,
+    seeds_used: list[int] | None = None,
 ) -> list[dict]:
     """``count`` decision-due observations from episodes on seeds ``seed, seed + 1, ...``, flown
-    by ``planner`` (default: every due drone straight to its goal)."""
+    by ``planner`` (default: every due drone straight to its goal). The seeds of the episodes
+    they come from are appended to ``seeds_used``, if given."""
     from primer_env.baseline import straight_to_goal
 
     env = primer_env.parallel_env(**env_kwargs)
@@ -68,6 +73,8 @@ def decision_states(
     try:
         while len(out) < count:
             obs, infos = env.reset(seed=seed)
+            if seeds_used is not None:
+                seeds_used.append(seed)
             while env.agents and len(out) < count:
                 due = [a for a in env.agents if infos[a]["decision_due"]]
                 out += [obs[a] for a in due]
@@ -82,11 +89,25 @@ def decision_states(
     return out[:count]
 
 
+def mean_travel_time(results: list[dict[str, float]]) -> float:
+    """Mean travel time over the episodes in which every drone arrived (NaN when none did).
+
+    DESIGN section 5's travel time ends at the last arrival, which a collided or timed-out episode
+    never reaches: its elapsed time would count a crash at 2 s as a fast flight. The benchmark's
+    tables and figures use this mean too."""
+    arrived = [r["travel_time"] for r in results if r["all_arrived"]]
+    return float(np.mean(arrived)) if arrived else float("nan")
+
+
 def summarize(results: list[dict[str, float]]) -> dict[str, float]:
-    """Means over episodes of :data:`SUMMARY_KEYS` (compute time: the median over episodes)."""
+    """Means over episodes of :data:`SUMMARY_KEYS`, except the travel time (its mean over the
+    episodes in which every drone arrived, :func:`mean_travel_time`) and the compute time (the
+    median of the episodes' medians); ``episodes`` and ``arrived`` count them."""
     if not results:
         raise ValueError("results must hold at least one episode")
     out = {k: float(np.mean([r[k] for r in results])) for k in SUMMARY_KEYS}
+    out["travel_time"] = mean_travel_time(results)
     out["compute_time_median_ms"] = float(np.median([r["compute_time_median_ms"] for r in results]))
     out["episodes"] = float(len(results))
+    out["arrived"] = float(sum(bool(r["all_arrived"]) for r in results))
     return out

@@ -6,13 +6,16 @@ flown again; a last line cut short by a kill is dropped (that episode is flown a
 is truncated to the complete lines, so nothing is duplicated.
 
 A cell's key names the environment and the planner, not what they were flown with, so the run
-directory also records that (:func:`flown_with`: the suite's env fields, its cells, the student's
-checkpoint and its contents' hash, the precision); a resume with other settings is refused rather
-than mixing episodes of two configurations under one label.
+directory also records that (:func:`flown_with`: the suite's settings, the whole env config its
+fields give, the experts' configs, the student's checkpoint and its contents' hash, the
+precision); a resume with other settings is refused rather than mixing episodes of two
+configurations under one label. The code itself is not recorded: a resume after a change of code
+that alters flights mixes them (fly such a change in a new ``run_dir``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -23,12 +26,20 @@ if TYPE_CHECKING:
     from primer_il.benchmark.config import SuiteSettings
 
 
+#: Settings that do not change an episode: the seeds (a resume may fly more of them), what is
+#: written, and ``quick`` (the settings it replaces are recorded themselves).
+_NOT_FLOWN = ("seeds", "seed", "video", "quick", "publish")
+
+
 def flown_with(s: SuiteSettings) -> dict[str, Any]:
     """What the episodes of a run depend on besides their cell key and seed (JSON-ready)."""
+    from primer_il.benchmark.suites import env_kwargs
     from primer_il.checkpoint import PRETRAINED
+    from primer_il.evaluate import expert_config
 
     path = Path(s.checkpoint) if s.checkpoint else PRETRAINED
     digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+    suite = {f.name: getattr(s, f.name) for f in dataclasses.fields(s) if f.name not in _NOT_FLOWN}
     return {
         "suite": s.name,
         "env": s.env,
@@ -36,6 +47,9 @@ def flown_with(s: SuiteSettings) -> dict[str, Any]:
         "checkpoint": s.checkpoint or "shipped",
         "checkpoint_sha256": digest,
         "precision": s.precision,
+        "settings": json.loads(json.dumps(suite, default=dataclasses.asdict)),
+        "env_config": env_kwargs(s.env),  # every field, the defaults included
+        "experts": {name: dataclasses.asdict(expert_config(name)) for name in ("parm", "parm_star")},
     }
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
 import platform
@@ -11,6 +10,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
+from primer_il import jsonfile
 from primer_il.benchmark.config import SuiteSettings
 from primer_il.benchmark.paper import PAPER_MULTI, PAPER_SINGLE, PAPER_SPEEDUP
 from primer_il.benchmark.suites import SuiteResult
@@ -25,8 +25,10 @@ HEADERS = {
     "yaw_viol": "yaw viol. [%]", "collisions_dd": "drone-drone coll.", "collisions_do": "drone-obst. coll.",
     "collisions_stale": "of which stale track",
     "what": "what", "drones": "drones", "obstacles": "obstacles", "median_ms": "median [ms]",
-    "ratio": "ratio to PRIMER", "network_selection_ms": "network + selection [ms]", "check_ms": "check [ms]",
+    "ratio": "ratio to PRIMER", "network_selection_ms": "network + selection [ms]",
+    "check_ms": "check, mean per plan [ms]", "compute_mean_ms": "compute mean [ms]",
     "compute_ms_per_drone": "compute per drone [ms]",
+    "compute_mean_ms_per_drone": "compute mean per drone [ms]",
 }  # fmt: skip
 
 
@@ -87,26 +89,32 @@ def side_by_side(
 
 def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figures: list[str]) -> None:
     """Write the three result files into ``out``."""
+    seeds = s.seeds if result.seeds is None else result.seeds
     payload = {
-        "suite": s.name, "command": command, "quick": s.quick, "seeds": s.seeds,
+        "suite": s.name, "command": command, "quick": s.quick, "seeds": seeds,
         "checkpoint": s.checkpoint or "shipped policy (primer_il/pretrained/primer.pt)",
         "precision": s.precision, "machine": machine(),
         "columns": result.columns, "rows": result.rows, "notes": result.notes,
         "episodes": {k: [{kk: vv for kk, vv in e.items() if kk != "compute_times_ms"} for e in eps]
                      for k, eps in result.episodes.items()},
     }  # fmt: skip
-    (out / "results.json").write_text(json.dumps(payload, indent=1, default=float))
+    # Strict JSON: a column that does not apply (NaN) is null.
+    (out / "results.json").write_text(jsonfile.dumps(payload))
     with open(out / "results.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=result.columns, extrasaction="ignore")
         writer.writeheader()
-        writer.writerows(result.rows)
-    seeds = f"{s.seeds[0]}..{s.seeds[-1]}" if len(s.seeds) > 1 else str(s.seeds[0])
+        writer.writerows(jsonfile.finite_or_none(result.rows))  # NaN: an empty field
+    if result.sample is None:
+        span = f"{s.seeds[0]}..{s.seeds[-1]}" if len(s.seeds) > 1 else str(s.seeds[0])
+        sample = f"{len(s.seeds)} episode(s) per cell, seeds {span}"
+    else:
+        sample = result.sample
     text = [
         f"# Benchmark `{s.name}`{' (quick)' if s.quick else ''}",
         "",
         f"Command: `{command}`",
         "",
-        f"{len(s.seeds)} episode(s) per cell, seeds {seeds}; student: {payload['checkpoint']}, "
+        f"{sample}; student: {payload['checkpoint']}, "
         f"MLP precision {s.precision}, {_candidates()}; machine: {payload['machine']}, one thread "
         "per planner.",
         "",

@@ -30,7 +30,7 @@ from primer_il.benchmark.config import PlannerSpec, SuiteSettings
 from primer_il.benchmark.episodes import EpisodeLog
 from primer_il.benchmark.intervals import wilson_interval
 from primer_il.evaluate import build_planner
-from primer_il.evaluation import decision_states, fly
+from primer_il.evaluation import decision_states, fly, mean_travel_time
 
 Progress = Callable[[str], None]
 
@@ -40,19 +40,25 @@ SUCCESS_NOTE = (
     'pair-samples (0.01 s); "of which stale track": drone-obstacle ones where the drone\'s track of '
     f"that obstacle was more than {STALE_TRACK_AGE} s old (primer_env.core.metrics.STALE_TRACK_AGE). "
     "Travel time is the mean over the runs in which every drone arrived, cost the mean over the "
-    "successful runs (blank when there are none)."
+    "successful runs (blank when there are none). Compute: the median of the cell's per-replan "
+    "times (the figure beside the paper's, whose table does not say which statistic it gives), "
+    "and their mean."
 )
 
 
 @dataclass
 class SuiteResult:
-    """A suite's table (``rows`` with ``columns``) and what the figures need."""
+    """A suite's table (``rows`` with ``columns``) and what the figures need; ``sample`` and
+    ``seeds`` say what was flown or timed when it is not ``seeds`` episodes per cell (the speed
+    suite's states)."""
 
     columns: list[str]
     rows: list[dict[str, Any]]
     episodes: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     samples: dict[str, dict[str, list[float]]] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    sample: str | None = None
+    seeds: list[int] | None = None
 
 
 def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
@@ -86,14 +92,6 @@ def fly_cell(
 
 def _pct(episodes: list[dict], key: str) -> float:
     return 100.0 * float(np.mean([e[key] for e in episodes]))
-
-
-def _travel(episodes: list[dict]) -> float:
-    """Mean travel time over the runs in which every drone arrived (NaN when none did): DESIGN
-    section 5's travel time ends at the last arrival, which a collided or timed-out run never
-    reaches (its elapsed time would count a crash at 2 s as a fast flight)."""
-    arrived = [e["travel_time"] for e in episodes if e["all_arrived"]]
-    return float(np.mean(arrived)) if arrived else float("nan")
 
 
 def _cost(episodes: list[dict]) -> float:
@@ -177,9 +175,12 @@ def _collisions(episodes: list[dict]) -> dict[str, float]:
     }
 
 
-def _compute_ms(episodes: list[dict]) -> float:
+def _compute_ms(episodes: list[dict]) -> dict[str, float]:
+    """The median and the mean of a cell's per-replan compute times (DESIGN section 5), in ms."""
     times = [t for e in episodes for t in e["compute_times_ms"]]
-    return float(np.median(times)) if times else 0.0
+    if not times:
+        return {"compute_ms": 0.0, "compute_mean_ms": 0.0}
+    return {"compute_ms": float(np.median(times)), "compute_mean_ms": float(np.mean(times))}
 
 
 def _flown(
@@ -197,7 +198,7 @@ def _samples(episodes: dict[str, list[dict]]) -> dict[str, dict[str, list[float]
     return {
         key: {
             "compute_ms": [t for e in eps for t in e["compute_times_ms"]],
-            "travel_time": [e["travel_time"] for e in eps],
+            "travel_time": [e["travel_time"] for e in eps if e["all_arrived"]],  # as in the table
             "acc_integral": [e["acc_integral"] for e in eps],
             "jerk_integral": [e["jerk_integral"] for e in eps],
         }
@@ -214,16 +215,16 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
         rows.append({
             "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
             "cost": _cost(eps),
-            "compute_ms": _compute_ms(eps),
+            **_compute_ms(eps),
             **_success(eps),
             "obst_failure": 100.0 * float(np.mean([e["collisions_drone_obstacle"] > 0 for e in eps])),
             "dyn_failure": 100.0 * float(np.mean(
                 [e["transl_violation_rate"] > 0 or e["yaw_violation_rate"] > 0 for e in eps]
             )),
-            "travel_time": _travel(eps),
+            "travel_time": mean_travel_time(eps),
         })  # fmt: skip
-    columns = ["planner", "trajs", "runs", "cost", "compute_ms", "success", "success_lo", "success_hi",
-               "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
+    columns = ["planner", "trajs", "runs", "cost", "compute_ms", "compute_mean_ms", "success", "success_lo",
+               "success_hi", "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
     return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 
 
@@ -236,17 +237,17 @@ def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteR
     for (label, _, spec), eps in zip(cells, episodes.values(), strict=True):
         rows.append({
             "env": label, "planner": spec.label, "trajs": spec.trajs, "runs": len(eps),
-            "compute_ms": _compute_ms(eps),
+            **_compute_ms(eps),
             **_success(eps),
-            "travel_time": _travel(eps),
+            "travel_time": mean_travel_time(eps),
             "fov_rate": _pct(eps, "fov_rate"),
             "max_cont_fov_frames": float(np.mean([e["max_cont_fov_frames"] for e in eps])),
             "transl_viol": _pct(eps, "transl_violation_rate"),
             "yaw_viol": _pct(eps, "yaw_violation_rate"),
             **_collisions(eps),
         })  # fmt: skip
-    columns = ["env", "planner", "trajs", "runs", "compute_ms", "success", "success_lo", "success_hi",
-               "travel_time", "fov_rate", "max_cont_fov_frames", "transl_viol", "yaw_viol",
+    columns = ["env", "planner", "trajs", "runs", "compute_ms", "compute_mean_ms", "success", "success_lo",
+               "success_hi", "travel_time", "fov_rate", "max_cont_fov_frames", "transl_viol", "yaw_viol",
                "collisions_dd", "collisions_do", "collisions_stale"]  # fmt: skip
     return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 
@@ -262,7 +263,8 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     torch.set_num_threads(1)
     student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
     # Decision states of PRIMER-flown episodes of the suite's scenario.
-    observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student)
+    state_seeds: list[int] = []
+    observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student, state_seeds)
     student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
     experts = {trajs: build_planner("parm_star", trajs).expert for trajs in s.expert_trajs}
     for expert in experts.values():
@@ -292,13 +294,17 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                      "ratio": med / rows[0]["median_ms"], "network_selection_ms": nan,
                      "check_ms": nan})  # fmt: skip
     for n in s.batch_drones:
-        per_drone, check = _swarm_step_times(s, n)
-        rows.append({"what": "PRIMER full step per drone (network + selection + check)",
-                     "drones": n, "median_ms": per_drone + check, "ratio": nan,
-                     "network_selection_ms": per_drone, "check_ms": check})  # fmt: skip
+        rows.append({"what": "PRIMER full step per drone (network + selection + check)", "drones": n,
+                     "ratio": nan, **_swarm_step_times(s, n)})  # fmt: skip
         progress(f"swarm of {n}")
     columns = ["what", "drones", "median_ms", "ratio", "network_selection_ms", "check_ms"]
-    return SuiteResult(columns, rows)
+    seeds = f"{state_seeds[0]}..{state_seeds[-1]}" if len(state_seeds) > 1 else str(state_seeds[0])
+    sample = (
+        f"{len(observations)} decision states of PRIMER's flights of seeds {seeds} (the suite's env), "
+        f"each timed for every planner in turn; the full step over one {s.swarm_time:g} s exchange of "
+        f"seed {s.seed} per swarm size"
+    )
+    return SuiteResult(columns, rows, sample=sample, seeds=sorted({*state_seeds, s.seed}))
 
 
 def _radius(s: SuiteSettings, n: int) -> float:
@@ -306,11 +312,14 @@ def _radius(s: SuiteSettings, n: int) -> float:
     return max(s.env.get("radius", 3.0), s.radius_per_drone * n)
 
 
-def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
-    """Median per-drone planner time and mean deconfliction-check time per plan, in ms, over
-    ``swarm_time`` seconds of an exchange. A collision does not end the episode here: it would
-    cut the timing short to the crowded first seconds (the 8-drone exchange of seed 3,000,000,000
-    hits an obstacle at 3.3 s), and the figure would depend on when it happened."""
+def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
+    """A drone's replanning steps over ``swarm_time`` seconds of an exchange of ``n``, in ms:
+    ``median_ms`` the median of the steps' totals (its share of the batched network, its
+    selection, and the check and delay check of the plan it submitted, if any),
+    ``network_selection_ms`` the median of the first two, ``check_ms`` the mean check time per
+    submitted plan. A collision does not end the episode here: it would cut the timing short to
+    the crowded first seconds (the 8-drone exchange of seed 3,000,000,000 hits an obstacle at
+    3.3 s), and the figure would depend on when it happened."""
     planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
               "radius": _radius(s, n), "max_time": s.swarm_time,
@@ -318,15 +327,31 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> tuple[float, float]:
     env = primer_env.parallel_env(**env_kwargs(fields))
     obs, infos = env.reset(seed=s.seed)
     planner.warm_up(obs)
-    times = []
+    decon = dict(zip(env.possible_agents, env.unwrapped.swarm.decon, strict=True))
+    # A step's check happens after its decision (availability, then the delay check), and ends
+    # before the drone's next decision: the check seconds a drone spends between two decisions
+    # are those of the first one's plan.
+    planned, totals = [], []
+    open_steps: dict[str, tuple[float, float]] = {}  # drone -> (planner s, its check s at the decision)
+
+    def close(agent: str) -> None:
+        if agent in open_steps:
+            seconds, check_before = open_steps.pop(agent)
+            totals.append(seconds + decon[agent].check_seconds - check_before)
+
     while env.agents:
         due = [a for a in env.agents if infos[a]["decision_due"]]
         actions = planner.actions(env, obs, infos)
-        times += [planner.last_compute_time[a] for a in due]  # kept plans cost their time too
+        for agent in due:  # a kept plan costs its planner time too
+            close(agent)
+            planned.append(planner.last_compute_time[agent])
+            open_steps[agent] = (planned[-1], decon[agent].check_seconds)
         obs, _, _, _, infos = env.step(actions)
-    decon = env.unwrapped.swarm.decon
-    check = sum(d.check_seconds for d in decon) / max(1, sum(d.submitted for d in decon))
-    return 1e3 * float(np.median(times)), 1e3 * check
+    for agent in list(open_steps):
+        close(agent)
+    check = sum(d.check_seconds for d in decon.values()) / max(1, sum(d.submitted for d in decon.values()))
+    return {"median_ms": 1e3 * float(np.median(totals)),
+            "network_selection_ms": 1e3 * float(np.median(planned)), "check_ms": 1e3 * check}  # fmt: skip
 
 
 def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
@@ -344,14 +369,14 @@ def scale(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
                 episodes[key] = eps
                 rows.append({
                     "planner": spec.label, "drones": n, "obstacles": m, "runs": len(eps),
-                    "compute_ms_per_drone": _compute_ms(eps),
+                    **{f"{k}_per_drone": v for k, v in _compute_ms(eps).items()},
                     **_success(eps),
-                    "travel_time": _travel(eps),
+                    "travel_time": mean_travel_time(eps),
                     "cost": _cost(eps),
                     **_collisions(eps),
                 })  # fmt: skip
-    columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "success", "success_lo",
-               "success_hi", "travel_time", "cost", "collisions_dd", "collisions_do",
+    columns = ["planner", "drones", "obstacles", "runs", "compute_ms_per_drone", "compute_mean_ms_per_drone",
+               "success", "success_lo", "success_hi", "travel_time", "cost", "collisions_dd", "collisions_do",
                "collisions_stale"]  # fmt: skip
     return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
 

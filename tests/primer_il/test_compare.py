@@ -6,11 +6,12 @@ import pytest
 from primer_il.compare import load_episodes, main, paired
 
 
-def _write(path, costs, successes=None):
+def _write(path, costs, successes=None, travel=None):
     successes = successes or [1.0] * len(costs)
+    travel = travel or [6.0] * len(costs)
     episodes = [
-        {"seed": float(seed), "cost": c, "success": s, "travel_time": 6.0, "cost_time": 12.0}
-        for (seed, c), s in zip(costs.items(), successes, strict=True)
+        {"seed": float(seed), "cost": c, "success": s, "all_arrived": s, "travel_time": t, "cost_time": 12.0}
+        for (seed, c), s, t in zip(costs.items(), successes, travel, strict=True)
     ]
     path.write_text(json.dumps({"summary": {}, "episodes": episodes}))
     return path
@@ -53,3 +54,22 @@ def test_the_cli_prints_summaries_and_names_a_bad_file(tmp_path, capsys):
             main([str(ref), str(tmp_path / bad)])
         assert exc.value.code == 2
         assert bad in capsys.readouterr().err
+
+
+def test_the_summary_averages_travel_over_the_arrivals(tmp_path, capsys):
+    ref = _write(tmp_path / "ref.json", {1: 20.0, 2: 22.0, 3: 900.0}, [1.0, 1.0, 0.0], [6.0, 7.0, 1.5])
+    main([str(ref), str(ref)])
+    assert "travel 6.50 s (the 2 arrived)" in capsys.readouterr().out  # the crash at 1.5 s left out
+
+
+def test_the_percentage_is_of_the_reference_magnitude(tmp_path):
+    ref = load_episodes(_write(tmp_path / "ref.json", {1: -10.0, 2: -12.0}))
+    other = load_episodes(_write(tmp_path / "o.json", {1: -9.0, 2: -11.0}))
+    assert paired(ref, other).percent == pytest.approx(100 * 1.0 / 11.0)  # worse by 1: positive
+
+
+def test_a_file_without_the_compared_fields_is_named(tmp_path):
+    path = tmp_path / "old.json"
+    path.write_text(json.dumps({"episodes": [{"seed": 1.0, "cost": 20.0, "success": 1.0}]}))
+    with pytest.raises(ValueError, match=r"old\.json.*lacks travel_time, all_arrived"):
+        load_episodes(path)

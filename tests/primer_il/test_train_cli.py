@@ -112,7 +112,7 @@ def test_evaluate_flies_the_trained_policy(tiny_run, tmp_path):
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "| mean |" in proc.stdout
+    assert "| summary |" in proc.stdout and "in which every drone arrived" in proc.stdout
     summary = json.loads(out.read_text())["summary"]
     assert summary["episodes"] == 1 and 0.0 <= summary["success"] <= 1.0
 

@@ -39,3 +39,29 @@ def test_a_run_dir_is_resumed_only_with_the_settings_it_was_flown_with(tmp_path)
     check_flown_with(path, dict(first))  # the same settings: resumes
     with pytest.raises(ValueError, match=r"\(checkpoint, precision differ"):
         check_flown_with(path, {**first, "checkpoint": "other.pt", "precision": "fp32"})
+
+
+@pytest.mark.parametrize(
+    "override", ["suite.radius_per_drone=0.5", "+suite.env.share_period=0.1", "suite.drones=[1,2]"]
+)
+def test_what_a_run_was_flown_with_covers_every_setting_that_changes_an_episode(tmp_path, override):
+    from primer_il.benchmark.__main__ import compose_config
+    from primer_il.benchmark.config import settings
+    from primer_il.benchmark.episodes import flown_with
+
+    path = tmp_path / "flown_with.json"
+    check_flown_with(path, flown_with(settings(compose_config(["suite=scale"]))))
+    check_flown_with(path, flown_with(settings(compose_config(["suite=scale", "seeds=30"]))))  # more seeds
+    with pytest.raises(ValueError, match="differ"):
+        check_flown_with(path, flown_with(settings(compose_config(["suite=scale", override]))))
+
+
+def test_the_env_config_and_the_experts_are_recorded_in_full():
+    from primer_il.benchmark.__main__ import compose_config
+    from primer_il.benchmark.config import settings
+    from primer_il.benchmark.episodes import flown_with
+
+    recorded = flown_with(settings(compose_config(["suite=paper_single"])))
+    assert recorded["env_config"]["fov_y_deg"] == 47.0  # a default the suite does not set
+    assert recorded["experts"]["parm_star"]["variant"] == "parm_star"
+    assert "fov_samples" in recorded["experts"]["parm"]

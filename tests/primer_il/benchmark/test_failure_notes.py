@@ -47,7 +47,8 @@ def test_expert_cells_get_their_ipopt_runs_counted_by_status():
 
 
 def test_travel_time_averages_the_arrivals_and_cost_the_successes():
-    from primer_il.benchmark.suites import _cost, _travel
+    from primer_il.benchmark.suites import _cost
+    from primer_il.evaluation import mean_travel_time as _travel
 
     crashed = {"success": 0.0, "all_arrived": 0.0, "travel_time": 1.7, "cost": 900.0}
     arrived_but_hit = {"success": 0.0, "all_arrived": 1.0, "travel_time": 6.0, "cost": 30.0}

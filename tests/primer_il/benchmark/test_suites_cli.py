@@ -16,6 +16,7 @@ RANGES = {
     "collisions_dd": (0, None), "collisions_do": (0, None),
     "collisions_stale": (0, None), "median_ms": (0, None),
     "network_selection_ms": (0, None), "check_ms": (0, None), "compute_ms_per_drone": (0, None),
+    "compute_mean_ms": (0, None), "compute_mean_ms_per_drone": (0, None),
     "drones": (1, None), "obstacles": (1, None), "trajs": (1, 6),
 }  # fmt: skip
 
@@ -41,7 +42,7 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
     out, _ = benchmark(tmp_path, suite)
     for name in ("results.json", "results.csv", "results.md"):
         assert (out / name).is_file(), name
-    data = json.loads((out / "results.json").read_text())
+    data = json.loads((out / "results.json").read_text(), parse_constant=_not_json)  # strict JSON
     assert data["rows"], "no rows"
     for row in data["rows"]:
         assert set(data["columns"]) <= set(row), set(data["columns"]) - set(row)
@@ -49,9 +50,9 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
             val = row[col]
             if isinstance(val, str):
                 continue
-            if suite == "speed" and col in ("ratio", "network_selection_ms", "check_ms") and math.isnan(val):
+            if suite == "speed" and col in ("ratio", "network_selection_ms", "check_ms") and val is None:
                 continue  # a column that does not apply to that row (the table shows "-")
-            if col in ("travel_time", "cost") and math.isnan(val):
+            if col in ("travel_time", "cost") and val is None:
                 assert row["success"] == 0, (col, row)  # averaged over arrivals / successes only
                 continue
             assert math.isfinite(val), (col, val)
@@ -70,11 +71,24 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
         assert "The paper's" in (out / "results.md").read_text()
     if suite != "speed":
         assert "Wilson score interval" in (out / "results.md").read_text()
+        for row in data["rows"]:
+            median, mean = (row[c] for c in data["columns"] if c.startswith("compute_"))
+            assert median > 0 and mean > 0, row
+    else:  # timed on states, not episodes per cell: the files say which
+        assert "4 decision states of PRIMER's flights of seeds 3000000000" in (out / "results.md").read_text()
+        assert "episode(s) per cell" not in (out / "results.md").read_text()
+        assert data["seeds"][0] == 3_000_000_000
+        for row in data["rows"][-2:]:  # each step's total includes its network and selection
+            assert row["median_ms"] >= row["network_selection_ms"] > 0 and row["check_ms"] >= 0, row
     if suite == "paper_single":  # the expert's IPOPT runs are counted per episode, the student's not
         for key, eps in data["episodes"].items():
             counted = [sum(e.get("solve_statuses", {}).values()) for e in eps]
             assert all(n > 0 for n in counted) if "PARM" in key else not any(counted), (key, counted)
         assert "IPOPT runs (one per initial guess" in (out / "results.md").read_text()
+
+
+def _not_json(name):
+    raise AssertionError(f"results.json holds {name}, which is not JSON")
 
 
 def test_a_rerun_in_the_same_directory_flies_nothing_again(tmp_path):
