@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -19,7 +18,7 @@ from experts.guesses import (
     yaw_guess,
 )
 from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
-from experts.scene import Scene, inflated_half_sizes, scene_from_observation
+from experts.scene import Scene, inflated_half_sizes, scene_from_observation, within_planning_radius
 from primer_env.core.bspline import BSpline
 from primer_env.core.trajectory import (
     ACTION_DIM,
@@ -95,11 +94,7 @@ class Expert:
             scene = scene_from_observation(obs)
         except ValueError as exc:
             return Label.failure("error", str(exc), started)
-        # The observation clips the goal to GOAL_SCALE (10 m); a smaller planning radius clips it
-        # further (DESIGN section 9: G is the goal clipped to the planning radius).
-        dist = float(np.linalg.norm(scene.goal))
-        if dist > self.cfg.planning_radius:
-            scene = dataclasses.replace(scene, goal=scene.goal * (self.cfg.planning_radius / dist))
+        scene = within_planning_radius(scene, self.cfg.planning_radius)
         try:
             return self._solve_scene(scene, started)
         except Exception as exc:  # a solver failure must not kill a labeling pool

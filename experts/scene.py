@@ -9,6 +9,7 @@ its box size.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,29 @@ def scene_from_observation(obs: dict) -> Scene:
     for group in ("obstacles", "agents"):
         decoded[group] = decode_ctrl(arrays[group][arrays[f"{group}_mask"] > 0.5])
     return Scene(start, own[7:10] * GOAL_SCALE, *decoded["obstacles"], *decoded["agents"])
+
+
+def within_planning_radius(scene: Scene, radius: float) -> Scene:
+    """``scene`` with its goal clipped to ``radius`` from the start (DESIGN section 9: G is the
+    goal clipped to the planning radius). The observation clips it to GOAL_SCALE (10 m), the
+    default radius, so only a smaller one changes it."""
+    dist = float(np.linalg.norm(scene.goal))
+    if dist <= radius:
+        return scene
+    return dataclasses.replace(scene, goal=scene.goal * (radius / dist))
+
+
+def without_slots(scene: Scene, keep: NDArray[np.bool_]) -> Scene:
+    """``scene`` with only the slots where ``keep`` ``(k + n,)`` (obstacles first) is true."""
+    k = len(scene.obstacle_ctrl)
+    ko, ka = keep[:k], keep[k:]
+    return dataclasses.replace(
+        scene,
+        obstacle_ctrl=scene.obstacle_ctrl[ko],
+        obstacle_size=scene.obstacle_size[ko],
+        agent_ctrl=scene.agent_ctrl[ka],
+        agent_size=scene.agent_size[ka],
+    )
 
 
 def inflated_half_sizes(scene: Scene, cfg: ExpertConfig) -> FloatArray:

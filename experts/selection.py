@@ -73,7 +73,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from experts.config import ExpertConfig
-from experts.scene import Scene, inflated_half_sizes, scene_from_observation
+from experts.scene import (
+    Scene,
+    inflated_half_sizes,
+    scene_from_observation,
+    within_planning_radius,
+    without_slots,
+)
 from experts.scoring import score_candidates
 from experts.smoothing import smoothed
 from primer_env.core.bspline import BSpline, segment_matrices
@@ -157,7 +163,12 @@ def evaluate(obs: dict, actions: ArrayLike, config: ExpertConfig | None = None) 
     """Score ``actions`` ``(k, 22)`` proposed for observation ``obs``; see the module docstring."""
     cfg = config or _default_config()
     actions = _checked(actions)
-    return _ranked(_measure(scene_from_observation(obs), actions, cfg))
+    return _ranked(_measure(_scene(obs, cfg), actions, cfg))
+
+
+def _scene(obs: dict, cfg: ExpertConfig) -> Scene:
+    """The observation's scene with the goal the expert plans to (clipped to its planning radius)."""
+    return within_planning_radius(scene_from_observation(obs), cfg.planning_radius)
 
 
 class _Measured(NamedTuple):
@@ -251,7 +262,9 @@ class Choice(NamedTuple):
     """What :func:`select_checked` picked: the action ``(22,)`` and whether, as scored, it is free
     of collision with the predicted obstacles and drones and within the v, a, j and yaw-rate limits
     (``False`` when no candidate, slowed down or not, is). A collision that no candidate can avoid,
-    because the start is already inside an inflated box, does not make the pick infeasible."""
+    with a box the start is already inside, does not make the pick infeasible; a collision with
+    any other box does. (The box the start is inside is excused for the whole candidate, so a
+    pick that leaves it and comes back later is not told apart.)"""
 
     action: FloatArray
     feasible: bool
@@ -292,7 +305,7 @@ def select_checked(
     actions = _checked(actions)
     if repairs.smoothing:
         actions = smoothed(obs, actions, repairs.smoothing, cfg.limits.j)
-    scene = scene_from_observation(obs)
+    scene = _scene(obs, cfg)
     if repairs.snap_to_goal:
         pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs)
         if pick.feasible:
@@ -314,7 +327,13 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
         actions = np.concatenate([actions, copies])
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best, measured = _verified_best(scene, actions, measured, cfg)
-    collides = measured.collision[best] > 0.0 and not _starts_inside(scene, cfg)
+    collides = measured.collision[best] > 0.0
+    inside = _slots_inside(scene, cfg)
+    if collides and inside.any():
+        # Every candidate is charged for the boxes the start is inside; the pick is still
+        # infeasible if it also runs into another one.
+        others = without_slots(scene, ~inside)
+        collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
     return Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
 
 
@@ -350,8 +369,9 @@ def _verified_best(
     return _ranked(full).best, full
 
 
-def _starts_inside(scene: Scene, cfg: ExpertConfig) -> bool:
-    """Whether the start (the origin of frame f) is already inside an inflated box: then every
-    candidate collides at its first sample, and the least-penetrating one is the way out."""
+def _slots_inside(scene: Scene, cfg: ExpertConfig) -> NDArray[np.bool_]:
+    """``(k + n,)``: the slots whose inflated box the start (the origin of frame f) is already
+    inside. Every candidate collides with those at its first sample, and the least-penetrating
+    one is the way out."""
     centres = np.concatenate([scene.obstacle_ctrl[:, 0], scene.agent_ctrl[:, 0]])  # at t = 0
-    return bool(np.any(np.all(np.abs(centres) < inflated_half_sizes(scene, cfg), axis=1)))
+    return np.all(np.abs(centres) < inflated_half_sizes(scene, cfg), axis=1)

@@ -268,7 +268,7 @@ class Swarm:
             integrand,
             int(dd.sum()) // 2,  # dd is symmetric: each pair once
             int(do.sum()),
-            self._stale_collisions(do, float(ts[-1])),
+            self._stale_collisions(do, ts),
         )
         arrived_now = self._arrivals(ts, true_pos)
 
@@ -290,14 +290,16 @@ class Swarm:
             any_collision=bool(collision.any()),
         )
 
-    def _stale_collisions(self, do: NDArray[np.bool_], t: float) -> int:
-        """How many of the drone-obstacle overlaps ``do`` ``(k, n, m)`` involve a track older than
-        :data:`STALE_TRACK_AGE` at the end of the step (the step is 0.1 s: finer times would not
-        move a 0.5 s threshold)."""
+    def _stale_collisions(self, do: NDArray[np.bool_], ts: FloatArray) -> int:
+        """How many of the drone-obstacle overlaps ``do`` ``(k, n, m)`` at the samples ``ts``
+        involve a track older than :data:`STALE_TRACK_AGE` at that sample. Each sample has its
+        own age: a detection later in the step does not make an earlier overlap fresh. (A share
+        delivered during the step counts from its start: the step's messages are delivered
+        before its samples are drawn.)"""
         if not do.any():
             return 0
-        stale = self.perception.age(t) > STALE_TRACK_AGE  # inf where never detected: stale
-        return int((do & stale[None]).sum())
+        stale = self.perception.ages_at(ts) > STALE_TRACK_AGE  # inf where never detected: stale
+        return int((do & stale).sum())
 
     def _goal_distance(self) -> FloatArray:
         gap = self.true_pos - self.goals

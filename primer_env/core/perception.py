@@ -199,6 +199,17 @@ class Perception:
             return np.zeros(self.t_last.shape)
         return t_now - self._resting_on()[1]
 
+    def ages_at(self, times: ArrayLike) -> FloatArray:
+        """``(k, nd, no)``: :meth:`age` at each of ``times``, counting the drone's own detections
+        up to that instant only (one later in the same step does not make an earlier instant's
+        track fresh); a teammate's share counts once it is held."""
+        times = np.atleast_1d(np.asarray(times, float))
+        if self.oracle:
+            return np.zeros((len(times), *self.t_last.shape))
+        held = self.hist_t[None] <= times[:, None, None, None]
+        own = np.where(held, self.hist_t[None], -np.inf).max(axis=-1)
+        return times[:, None, None] - np.maximum(own, self.shared_t_last[None])
+
     def _resting_on(self) -> tuple[NDArray[np.bool_], FloatArray]:
         """Per drone and obstacle: whether the prediction uses the teammates' shared fit (it rests
         on a newer detection than the drone's own), and that detection's time."""

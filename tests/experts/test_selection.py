@@ -220,3 +220,49 @@ def test_testing_only_the_pick_between_samples_picks_as_testing_every_candidate(
             checked += 1
             differs += best != _ranked(sampled).best
     assert checked == 24 and differs >= 1, differs
+
+
+def _obs_with_boxes(paths: list) -> dict:
+    """A drone at rest, goal 2 m ahead; 0.5 m boxes whose centres follow ``paths`` (t -> xyz)."""
+    from primer_env.core.trajectory import BOX_SCALE, GOAL_SCALE
+    from primer_env.observation import FIT_TIMES, OWN_DIM, fit_ctrl
+
+    own = np.zeros(OWN_DIM)
+    own[7:10] = np.array([2.0, 0.0, 0.0]) / GOAL_SCALE
+    own[10] = 1.0
+    obstacles = np.zeros((len(paths), 33))
+    for row, path in zip(obstacles, paths, strict=True):
+        row[:30] = (fit_ctrl(np.array([path(t) for t in FIT_TIMES])) / POS_SCALE).ravel()
+        row[30:] = 0.5 / BOX_SCALE
+    return {"own": own, "obstacles": obstacles, "obstacles_mask": np.ones(len(paths)),
+            "agents": np.zeros((1, 33)), "agents_mask": np.zeros(1)}  # fmt: skip
+
+
+def test_a_start_inside_a_box_excuses_that_box_only():
+    from primer_env.core.trajectory import action_from_duration
+
+    leaving = lambda t: [0.0, -2.0 * t, 0.0]  # noqa: E731 - on the drone now, gone in 0.25 s
+    straight = np.zeros(22)  # to the goal in 2.5 s
+    straight[0:15:3] = np.linspace(0.4, 2.0, 5) / POS_SCALE
+    straight[21] = action_from_duration(2.5)
+    aside = _obs_with_boxes([leaving, lambda t: [1.0, 3.0, 0.0]])
+    assert evaluate(aside, straight[None], CFG).collision[0] > 0  # charged for the box it starts in
+    assert select_checked(aside, straight[None], CFG).feasible  # which no candidate can avoid
+    ahead = _obs_with_boxes([leaving, lambda t: [1.0, 0.0, 0.0]])  # a second box on the way
+    assert not select_checked(ahead, straight[None], CFG).feasible
+
+
+def test_the_selection_plans_to_the_goal_clipped_to_the_planning_radius():
+    from primer_env.core.trajectory import GOAL_SCALE, action_from_duration
+
+    obs = _obs_with_boxes([lambda t: [-5.0, -5.0, 0.0]])
+    obs["own"][7:10] = np.array([6.0, 0.0, 0.0]) / GOAL_SCALE
+    to_four = np.zeros(22)  # a straight line ending 4 m ahead, at the radius
+    to_four[0:15:3] = np.linspace(0.8, 4.0, 5) / POS_SCALE
+    to_four[21] = action_from_duration(5.0)
+    near = ExpertConfig(variant="parm_star", num_trajs=2, planning_radius=4.0)
+    # The end point is on the clipped goal, and 2 m short of the real one: the final term alone differs.
+    gap = evaluate(obs, to_four[None], CFG).cost[0] - evaluate(obs, to_four[None], near).cost[0]
+    assert gap == pytest.approx(near.weights.final * 2.0**2, rel=1e-6)
+    snapped = select(obs, to_four[None] * 0.5, near, Repairs(snap_to_goal=True))
+    np.testing.assert_allclose(snapped[12:15] * POS_SCALE, [4.0, 0.0, 0.0], atol=1e-9)

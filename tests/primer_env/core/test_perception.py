@@ -224,6 +224,20 @@ def test_age_counts_from_the_detection_the_prediction_rests_on():
     np.testing.assert_array_equal(oracle.age(1.5), np.zeros((3, 2)))
 
 
+def test_ages_at_a_steps_samples_count_only_the_detections_made_by_then():
+    perc = _tracking(num_drones=2, num_obstacles=1)
+    _detect(perc, 0, 0, [0.2], [[1.0, 1.0, 1.0]], 2, 1)
+    _detect(perc, 0, 0, [1.05], [[1.0, 1.0, 1.0]], 2, 1)  # mid-step: the step's samples 1.01..1.10
+    samples = np.round(np.arange(1, 11) * 0.01 + 1.0, 2)
+    ages = perc.ages_at(samples)
+    assert ages.shape == (10, 2, 1)
+    np.testing.assert_allclose(ages[:, 0, 0], np.where(samples < 1.05, samples - 0.2, samples - 1.05))
+    np.testing.assert_allclose(perc.ages_at([1.1])[0], perc.age(1.1))  # after the last: as age()
+    assert np.all(np.isinf(ages[:, 1, 0]))  # drone 1 never heard of it
+    oracle = Perception(2, _obstacles(1), PerceptionConfig(mode="oracle"))
+    np.testing.assert_array_equal(oracle.ages_at(samples), np.zeros((10, 2, 1)))
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [

@@ -71,7 +71,7 @@ if args.escape:
     plain_pick = sel._pick
 
     def pick(scene, actions, cfg, repairs):
-        if sel._starts_inside(scene, cfg):
+        if sel._slots_inside(scene, cfg).any():
             actions = np.concatenate([actions, escapes(scene, cfg, actions)])
         return plain_pick(scene, actions, cfg, repairs)
 
