@@ -36,15 +36,18 @@ def flight_figures(result: SuiteResult, out: Path) -> list[str]:
     written.append(str(out / "compute_time.png"))
     plt.close(fig)
     fig, axes = plt.subplots(1, 3, figsize=(max(9, 2.4 * len(keys)), 3.6))
-    for ax, (metric, title) in zip(
-        axes,
-        (("travel_time", "travel time [s]"), ("acc_integral", "int |a| dt"), ("jerk_integral", "int |j| dt")),
-        strict=True,
-    ):
+    panels = (
+        ("travel_time", "travel time [s] (the runs in which every drone arrived)"),
+        ("acc_integral", "int |a| dt"),
+        ("jerk_integral", "int |j| dt"),
+    )
+    for ax, (metric, title) in zip(axes, panels, strict=True):
         values = [result.samples[k][metric] for k in keys]
-        ax.bar(range(len(keys)), [np.mean(v) for v in values], color="#8fb3d9")
+        ax.bar(range(len(keys)), [np.mean(v) if len(v) else 0.0 for v in values], color="#8fb3d9")
         for i, v in enumerate(values):
             ax.plot(np.full(len(v), i), v, "k.", ms=3)
+            if not len(v):  # a cell in which no run arrived has no travel time
+                ax.text(i, 0.0, "none arrived", rotation=90, ha="center", va="bottom", fontsize=6)
         ax.set_xticks(range(len(keys)), labels, fontsize=6, rotation=90)
         ax.set_title(title, fontsize=9)
     fig.suptitle("Travel time and trajectory smoothness (per episode, mean over drones)", fontsize=9)
