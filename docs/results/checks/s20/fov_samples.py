@@ -1,8 +1,9 @@
 """PARM*'s FOV quadrature: 15 Simpson samples (the config) against 29 (DESIGN: ~28).
 
-For decision states of PRIMER's flights (single trefoil, 3 + 2 exchange), solve PARM* with each
-setting and compare, for the best label: the solve time, the NLP's FOV term against a dense
-(40,001-sample) integral of the same trajectory, and the dense total of FOV on both solutions.
+For decision states of PRIMER's flights (the envs of paper_single and of paper_multi's 3 + 2
+cell), solve PARM* with each setting and compare, for the best label: the solve time, the NLP's
+FOV term against a dense (40,001-sample) integral of the same trajectory, and the label's cost
+with the dense FOV term.
 """
 
 import sys
@@ -17,26 +18,18 @@ from primer_env.core.camera import attitude_from_flat
 from primer_env.core.cost import cos_off_axis, fov_rate
 from primer_env.core.trajectory import POS_DEGREE, POS_SCALE, YAW_SCALE, Trajectory, duration_from_action
 from primer_env.observation import HORIZON
+from primer_il.benchmark.__main__ import compose_config
+from primer_il.benchmark.config import settings
+from primer_il.benchmark.suites import env_kwargs
 from primer_il.evaluate import build_planner
 from primer_il.evaluation import decision_states
 
 student = build_planner("primer")
 states = []
-for kw in (
-    dict(scenario="single_trefoil", max_time=30.0, compute_latency=0.15),
-    dict(
-        scenario="position_exchange",
-        num_drones=3,
-        num_obstacles=2,
-        radius=3.0,
-        obstacle_size=0.5,
-        v_max=2.0,
-        a_max=10.0,
-        j_max=30.0,
-        deconfliction=True,
-        max_time=30.0,
-    ),
-):
+single = settings(compose_config(["suite=paper_single"]))
+multi = settings(compose_config(["suite=paper_multi"]))
+exchange = {k: v for k, v in multi.cells[-1].items() if k != "label"}  # 3 agents + 2 obstacles
+for kw in (env_kwargs(single.env), env_kwargs(multi.env, **exchange)):
     states += decision_states(kw, 15, 3_000_000_000, student)
 
 
