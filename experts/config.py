@@ -6,8 +6,13 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from primer_env.core.camera import GRAVITY
 from primer_env.core.cost import CostWeights
 from primer_env.core.metrics import DynamicLimits
+
+#: m/s^2: the vertical acceleration stays above -MAX_DOWN_ACC, so the thrust never drops below
+#: 20 % of hover thrust (a multirotor cannot pull down). The expert's NLP and the selection hold it.
+MAX_DOWN_ACC = 0.8 * GRAVITY
 
 VARIANTS = ("parm", "parm_star")
 

@@ -37,7 +37,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
-from experts.config import ExpertConfig
+from experts.config import MAX_DOWN_ACC, ExpertConfig
 from primer_env.core.bspline import derivative_ctrl, segment_matrices
 from primer_env.core.camera import GRAVITY
 from primer_env.core.trajectory import (
@@ -54,7 +54,6 @@ FloatArray = NDArray[np.float64]
 NUM_FREE = 15 + 6  # q3..q7 and y2..y7
 PLANE_DIM = 4
 PIECES = NUM_SEG + 1  # planes per slot: the segments and the final hover
-MAX_DOWN_ACC = 0.8 * GRAVITY  # m/s^2: the thrust never drops below 20 % of hover thrust
 # IPOPT return statuses -> label statuses.
 _STATUS = {
     "Solve_Succeeded": "optimal",

@@ -209,7 +209,7 @@ def score_candidates(
     pos_start_inv,  # (3, 3) first three position control points from (p0, v0 T, a0 T^2)
     yaw_start_inv,  # (2, 2) first two yaw control points from (yaw0, yaw_rate0 T)
     layout,  # (4,) T_MIN, T_MAX, POS_SCALE, YAW_SCALE
-    limits,  # (4,) v, a, j, yaw rate
+    limits,  # (5,) v, a, j, yaw rate, downward acceleration
     weights,  # (5,) yaw, final, time, fov, jerk
     cos_half_fov,
     gravity,
@@ -311,6 +311,11 @@ def score_candidates(
             if r > 1.0 + LIMIT_TOL:
                 violation[c] += r - 1.0
             worst = max(worst, r)
+            if deriv[2, 2] < 0.0:  # a multirotor cannot pull down (the expert's a_z >= -0.8 g)
+                r = -deriv[2, 2] / limits[4]
+                if r > 1.0 + LIMIT_TOL:
+                    violation[c] += r - 1.0
+                worst = max(worst, np.sqrt(r))
             yaw_cost += quad[i] * psi_acc * psi_acc
             jerk_cost += quad[i] * (deriv[3, 0] ** 2 + deriv[3, 1] ** 2 + deriv[3, 2] ** 2)
             px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]

@@ -72,7 +72,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from experts.config import ExpertConfig
+from experts.config import MAX_DOWN_ACC, ExpertConfig
 from experts.scene import (
     Scene,
     inflated_half_sizes,
@@ -202,7 +202,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool
             start_inverse(POS_DEGREE, 2),
             start_inverse(YAW_DEGREE, 1),
             _LAYOUT,
-            np.array([lim.v, lim.a, lim.j, lim.yaw_rate], dtype=float),
+            np.array([lim.v, lim.a, lim.j, lim.yaw_rate, MAX_DOWN_ACC], dtype=float),
             np.array([w.yaw, w.final, w.time, w.fov, w.jerk], dtype=float),
             float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
             GRAVITY,

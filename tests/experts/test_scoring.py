@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import primer_env
-from experts.config import ExpertConfig
+from experts.config import MAX_DOWN_ACC, ExpertConfig
 from experts.scene import inflated_half_sizes, scene_from_observation
 from experts.scoring import HOLD_SAMPLES, LIMIT_TOL
 from experts.selection import NUM_SAMPLES, PENALTY, evaluate
@@ -73,6 +73,7 @@ def reference(obs: dict, actions: np.ndarray, cfg: ExpertConfig) -> dict[str, np
         excess = [part / limit - 1.0 for x, limit in ((s.v, lim.v), (s.a, lim.a), (s.j, lim.j))
                   for part in (np.linalg.norm(x[:, :2], axis=1), np.abs(x[:, 2]))]  # fmt: skip
         excess.append(np.abs(s.yaw_rate) / lim.yaw_rate - 1.0)
+        excess.append(-s.a[:, 2] / MAX_DOWN_ACC - 1.0)  # the thrust stays upward, as in the NLP
         out["cost"].append(cost)
         out["collision"].append(collision)
         out["clearance"].append(clearance)

@@ -266,3 +266,26 @@ def test_the_selection_plans_to_the_goal_clipped_to_the_planning_radius():
     assert gap == pytest.approx(near.weights.final * 2.0**2, rel=1e-6)
     snapped = select(obs, to_four[None] * 0.5, near, Repairs(snap_to_goal=True))
     np.testing.assert_allclose(snapped[12:15] * POS_SCALE, [4.0, 0.0, 0.0], atol=1e-9)
+
+
+def test_a_candidate_that_pulls_down_harder_than_the_expert_allows_is_a_violation():
+    from experts.config import MAX_DOWN_ACC
+    from primer_env.core.trajectory import action_from_duration
+
+    obs = _obs_with_boxes([lambda t: [-5.0, -5.0, 0.0]])
+    drop = np.zeros(22)  # 1 m straight down in the given time, at rest at both ends
+    drop[2:15:3] = np.linspace(-0.2, -1.0, 5) / POS_SCALE
+    for duration, pulls_down in ((1.0, True), (3.0, False)):
+        drop[21] = action_from_duration(duration)
+        scores = evaluate(obs, drop[None], CFG)
+        peak_down = -_lowest_vertical_acceleration(obs, drop)
+        assert (peak_down > MAX_DOWN_ACC) == pulls_down, peak_down
+        assert (scores.violation[0] > 0) == pulls_down, (duration, scores.violation)
+
+
+def _lowest_vertical_acceleration(obs: dict, action: np.ndarray) -> float:
+    """The candidate's lowest vertical acceleration, densely sampled."""
+    from primer_env.core.trajectory import Trajectory
+
+    traj = Trajectory.from_action(action, scene_from_observation(obs).start, 0.0)
+    return float(traj.sample(np.linspace(0.0, traj.duration * (1 - 1e-12), 2001)).a[:, 2].min())
