@@ -16,8 +16,10 @@ section 9) on samples of each candidate in frame f (the loop over samples is com
                 collision-free only if every instant is, not just every sample (:func:`evaluate`
                 tests every candidate so; :func:`select` only those it tries, best first, which
                 gives the same pick)
-    violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits
-                (excesses below experts.scoring.LIMIT_TOL, the solver's tolerance, not counted)
+    violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits and
+                below the expert's lowest vertical acceleration, -0.8 g (MAX_DOWN_ACC: the
+                thrust stays upward); excesses below experts.scoring.LIMIT_TOL, the solver's
+                tolerance, are not counted
 
 The v, a and j limits are held as the expert's NLP holds them: on the horizontal norm and on the
 vertical component, because frame f is rotated by the drone's yaw, which the observation does not
