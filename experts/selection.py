@@ -330,12 +330,13 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best, measured = _verified_best(scene, actions, measured, cfg)
     collides = measured.collision[best] > 0.0
-    inside = _slots_inside(scene, cfg)
-    if collides and inside.any():
-        # Every candidate is charged for the boxes the start is inside; the pick is still
-        # infeasible if it also runs into another one.
-        others = without_slots(scene, ~inside)
-        collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
+    if collides:  # only then does the start's position matter (most picks are clear)
+        inside = _slots_inside(scene, cfg)
+        if inside.any():
+            # Every candidate is charged for the boxes the start is inside; the pick is still
+            # infeasible if it also runs into another one.
+            others = without_slots(scene, ~inside)
+            collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
     return Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
 
 
