@@ -91,7 +91,9 @@ def main(argv: list[str] | None = None) -> None:
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    print(report.markdown_table(result.columns, result.rows))
+    print(report.markdown_table(report.main_columns(result), result.rows))
+    for title, columns in result.tables.items():
+        print(f"\n{title}:\n" + report.markdown_table(columns, result.rows))
     print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if published else ""))
 
 

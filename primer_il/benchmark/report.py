@@ -29,6 +29,9 @@ HEADERS = {
     "check_ms": "check, mean per plan [ms]", "compute_mean_ms": "compute mean [ms]",
     "compute_ms_per_drone": "compute per drone [ms]",
     "compute_mean_ms_per_drone": "compute mean per drone [ms]",
+    "cost_time": "time term", "cost_final": "final term", "cost_fov": "FOV term", "cost_yaw": "yaw term",
+    "paired_runs": "paired runs", "cost_vs_ref": "cost vs ref", "cost_vs_ref_se": "its std. error",
+    "cost_vs_ref_pct": "cost vs ref [%]",
 }  # fmt: skip
 
 
@@ -120,8 +123,10 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
         "",
         "## Ours",
         "",
-        markdown_table(result.columns, result.rows),
+        markdown_table(main_columns(result), result.rows),
     ]
+    for title, columns in result.tables.items():
+        text += ["", f"## {title}", "", markdown_table(columns, result.rows)]
     paper = paper_table(s.name)
     if paper is not None:
         text += ["", "## The paper's (i9-9900K, 16 threads)", "", markdown_table(*paper)]
@@ -129,7 +134,7 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
             "",
             "## Side by side (ours / the paper's)",
             "",
-            side_by_side(result.columns, result.rows, paper),
+            side_by_side(main_columns(result), result.rows, paper),
         ]
     if s.name == "speed":
         text += [
@@ -141,6 +146,12 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
     if figures:
         text += ["", "## Figures", "", *[f"![{Path(f).stem}]({Path(f).name})" for f in figures]]
     (out / "results.md").write_text("\n".join(text) + "\n")
+
+
+def main_columns(result: SuiteResult) -> list[str]:
+    """The main table's columns: those that no further table (``result.tables``) shows."""
+    shown = {c for columns in result.tables.values() for c in columns if c not in ("planner", "trajs")}
+    return [c for c in result.columns if c not in shown]
 
 
 def publish(out: Path, docs: Path) -> None:

@@ -29,6 +29,7 @@ from primer_env.core.metrics import STALE_TRACK_AGE
 from primer_il.benchmark.config import PlannerSpec, SuiteSettings
 from primer_il.benchmark.episodes import EpisodeLog
 from primer_il.benchmark.intervals import wilson_interval
+from primer_il.compare import TERMS, paired
 from primer_il.evaluate import build_planner
 from primer_il.evaluation import decision_states, fly, mean_travel_time
 
@@ -45,6 +46,17 @@ SUCCESS_NOTE = (
     "and their mean."
 )
 
+#: Title of ``paper_single``'s table of the cost's terms and the paired gap (``ref``: the first planner).
+COST_TABLE = "The cost, term by term, and paired against {ref}"
+PAIRED_NOTE = (
+    "The cost's terms (DESIGN section 9's weights; time, final position, FOV, yaw acceleration) are "
+    "means over the successful runs, like the cost. The paired gap (cost vs ref) is each seed's cost "
+    "minus {ref}'s on the seeds that both flew successfully: its mean, standard error and percentage "
+    "of {ref}'s mean cost on those seeds (the target's figure). The final term is measured where the "
+    "episode ends (primer_env.core.metrics), at the end of the 0.1 s step in which the drone came "
+    "within the goal tolerance, so it varies by several points from seed to seed."
+)
+
 
 @dataclass
 class SuiteResult:
@@ -59,6 +71,9 @@ class SuiteResult:
     notes: list[str] = field(default_factory=list)
     sample: str | None = None
     seeds: list[int] | None = None
+    #: Further tables of ``results.md``, by title: their columns (of the rows; JSON and CSV hold
+    #: every column, the main table only ``columns``).
+    tables: dict[str, list[str]] = field(default_factory=dict)
 
 
 def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
@@ -100,6 +115,25 @@ def _cost(episodes: list[dict]) -> float:
     failures are counted in the success and failure columns instead."""
     won = [e["cost"] for e in episodes if e["success"]]
     return float(np.mean(won)) if won else float("nan")
+
+
+def _cost_terms(episodes: list[dict], reference: list[dict]) -> dict[str, float]:
+    """The cost's terms (means over the successful runs, as the cost column) and the paired cost
+    difference from ``reference``'s episodes on the seeds both flew successfully: its mean, standard
+    error and percentage of the reference's mean there (NaN for the reference itself, or with no
+    such seed)."""
+    won = [e for e in episodes if e["success"]]
+    out = {t: float(np.mean([e[t] for e in won])) if won else float("nan") for t in TERMS}
+    nan = {"paired_runs": float("nan"), "cost_vs_ref": float("nan"), "cost_vs_ref_se": float("nan"),
+           "cost_vs_ref_pct": float("nan")}  # fmt: skip
+    if episodes is reference:
+        return {**out, **nan}
+    try:
+        p = paired({int(e["seed"]): e for e in reference}, {int(e["seed"]): e for e in episodes}, True)
+    except ValueError:  # no seed that both flew successfully
+        return {**out, **nan}
+    return {**out, "paired_runs": p.n, "cost_vs_ref": p.mean, "cost_vs_ref_se": p.stderr,
+            "cost_vs_ref_pct": p.percent}  # fmt: skip
 
 
 def _success(episodes: list[dict]) -> dict[str, float]:
@@ -223,9 +257,15 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
             )),
             "travel_time": mean_travel_time(eps),
         })  # fmt: skip
+    for row, eps in zip(rows, episodes.values(), strict=True):
+        row.update(_cost_terms(eps, next(iter(episodes.values()))))
     columns = ["planner", "trajs", "runs", "cost", "compute_ms", "compute_mean_ms", "success", "success_lo",
                "success_hi", "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
-    return SuiteResult(columns, rows, episodes, _samples(episodes), _notes(episodes))
+    terms = ["planner", "trajs", *TERMS, "paired_runs", "cost_vs_ref", "cost_vs_ref_se", "cost_vs_ref_pct"]
+    ref = rows[0]["planner"]
+    notes = [*_notes(episodes), PAIRED_NOTE.format(ref=ref)]
+    tables = {COST_TABLE.format(ref=ref): terms}
+    return SuiteResult(columns + terms[2:], rows, episodes, _samples(episodes), notes, tables=tables)
 
 
 def paper_multi(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:

@@ -56,3 +56,25 @@ def test_travel_time_averages_the_arrivals_and_cost_the_successes():
     assert _travel([crashed, arrived_but_hit, clean]) == 5.5
     assert _cost([crashed, arrived_but_hit, clean]) == 20.0
     assert math.isnan(_travel([crashed])) and math.isnan(_cost([crashed, arrived_but_hit]))
+
+
+def test_cost_terms_average_the_successes_and_pair_on_the_seeds_both_won():
+    from primer_il.benchmark.suites import _cost_terms
+
+    def episode(seed, success, cost, time=10.0):
+        terms = {"cost_time": time, "cost_final": cost - time, "cost_fov": 0.0, "cost_yaw": 0.0}
+        return {"seed": seed, "success": success, "cost": cost, "all_arrived": 1.0, **terms}
+
+    expert = [episode(1, 1.0, 20.0), episode(2, 1.0, 30.0), episode(3, 1.0, 25.0), episode(4, 0.0, 900.0)]
+    student = [episode(1, 1.0, 22.0, 12.0), episode(2, 1.0, 36.0, 12.0), episode(3, 0.0, 800.0),
+               episode(4, 1.0, 40.0)]  # fmt: skip
+    ref = _cost_terms(expert, expert)
+    assert ref["cost_time"] == 10.0 and ref["cost_final"] == 15.0  # seeds 1-3 (4 crashed)
+    assert math.isnan(ref["cost_vs_ref"]) and math.isnan(ref["paired_runs"])
+    gap = _cost_terms(student, expert)
+    assert gap["cost_time"] == (12 + 12 + 10) / 3
+    assert gap["paired_runs"] == 2  # seeds 1 and 2: 3 and 4 have a failure
+    assert gap["cost_vs_ref"] == 4.0 and gap["cost_vs_ref_se"] == 2.0  # diffs 2 and 6
+    assert gap["cost_vs_ref_pct"] == 100.0 * 4.0 / 25.0
+    alone = _cost_terms([episode(5, 1.0, 20.0)], expert)  # no common seed
+    assert math.isnan(alone["cost_vs_ref"]) and math.isnan(alone["paired_runs"])

@@ -7,6 +7,8 @@ import sys
 
 import pytest
 
+from primer_il.compare import TERMS
+
 # Columns and their valid ranges (None: no bound on that side).
 RANGES = {
     "runs": (1, None), "cost": (None, None), "compute_ms": (0, None), "success": (0, 100),
@@ -18,7 +20,11 @@ RANGES = {
     "network_selection_ms": (0, None), "check_ms": (0, None), "compute_ms_per_drone": (0, None),
     "compute_mean_ms": (0, None), "compute_mean_ms_per_drone": (0, None),
     "drones": (1, None), "obstacles": (1, None), "trajs": (1, 6),
+    "paired_runs": (1, None), "cost_vs_ref_se": (0, None), "cost_yaw": (0, None), "cost_time": (0, None),
+    "cost_final": (0, None),
 }  # fmt: skip
+#: paper_single's paired columns, which do not apply to the reference (the first row).
+PAIRED = ("paired_runs", "cost_vs_ref", "cost_vs_ref_se", "cost_vs_ref_pct")
 
 TINY = {
     "paper_single": ["suite.env.max_time=4"],
@@ -52,7 +58,9 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
                 continue
             if suite == "speed" and col in ("ratio", "network_selection_ms", "check_ms") and val is None:
                 continue  # a column that does not apply to that row (the table shows "-")
-            if col in ("travel_time", "cost") and val is None:
+            if col in PAIRED and val is None and (row is data["rows"][0] or row["success"] == 0):
+                continue  # the reference itself, or no seed that both flew successfully
+            if col in ("travel_time", "cost", *TERMS) and val is None:
                 assert row["success"] == 0, (col, row)  # averaged over arrivals / successes only
                 continue
             assert math.isfinite(val), (col, val)
@@ -85,6 +93,8 @@ def test_a_quick_run_writes_complete_results(tmp_path, suite):
             counted = [sum(e.get("solve_statuses", {}).values()) for e in eps]
             assert all(n > 0 for n in counted) if "PARM" in key else not any(counted), (key, counted)
         assert "IPOPT runs (one per initial guess" in (out / "results.md").read_text()
+        assert "## The cost, term by term, and paired against PARM*" in (out / "results.md").read_text()
+        assert all(data["rows"][0][c] is None for c in PAIRED), data["rows"][0]
 
 
 def _not_json(name):
