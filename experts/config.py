@@ -41,7 +41,9 @@ class ExpertConfig:
             the student's exchanges measurably safer (docs/results/README.md, 2026-12-20).
         time_factor: PARM's total time as a multiple of the double-integrator minimum time.
         fov_x_deg: the camera's horizontal field of view (the FOV cost's cone).
-        fov_samples: Simpson samples of the FOV integral (odd, >= 3).
+        fov_samples: Simpson samples of the FOV integral (odd, >= 3). 29: with 15, IPOPT found
+            paths whose FOV term was low at the samples and high between them (a dense integral
+            of the label 3.5 above the NLP's on average, 66 at worst; 0.13 and 4.0 with 29).
         obstacle_samples: obstacle positions per segment in the separation constraints (each
             inflated by the obstacle's motion over its share of the segment).
         max_iter / max_cpu_time: IPOPT budget per solve (iterations, seconds).
@@ -59,7 +61,7 @@ class ExpertConfig:
     prediction_margin: float = 0.0
     time_factor: float = 1.1
     fov_x_deg: float = 76.0
-    fov_samples: int = 15
+    fov_samples: int = 29
     obstacle_samples: int = 2
     max_iter: int = 200
     max_cpu_time: float = 1.0
