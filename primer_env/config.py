@@ -46,7 +46,9 @@ class EnvConfig:
     Sensing:
         perception: ``"tracking"`` or ``"oracle"``; detection_noise: detection sigma;
         detection_rate: camera frames per second used for detections (a divisor of 1 / sim_dt);
-        share_obstacles: share tracks between drones; share_period: seconds between shares.
+        share_obstacles: share tracks between drones; share_period: seconds between shares
+            (0.1 s, every decision step: with 0.5 s, 21 of 600 of the shipped student's 3 + 2
+            exchanges failed against 10; docs/results/README.md, ``s19`` and ``s21``).
         track_growth: m/s by which each half edge of a tracked obstacle's box grows in the
             observation with the age of its track (the time since the detection its prediction
             rests on): the uncertainty of an obstacle the camera has lost. ``0`` (the default)
@@ -88,7 +90,7 @@ class EnvConfig:
     detection_noise: float = 0.02
     detection_rate: float = 20.0
     share_obstacles: bool = True
-    share_period: float = 0.5
+    share_period: float = 0.1
     track_growth: float = 0.0
     loc_error_sigma: float = 0.02
     loc_error_bound: float = 0.05
