@@ -49,7 +49,7 @@ SUCCESS_NOTE = (
 #: Title of ``paper_single``'s table of the cost's terms and the paired gap (``ref``: the first planner).
 COST_TABLE = "The cost, term by term, and paired against {ref}"
 PAIRED_NOTE = (
-    "The cost's terms (DESIGN section 9's weights; time, final position, FOV, yaw acceleration) are "
+    "The cost's terms (time, final position, FOV, yaw acceleration, with the expert's weights) are "
     "means over the successful runs, like the cost. The paired gap (cost vs ref) is each seed's cost "
     "minus {ref}'s on the seeds that both flew successfully: its mean, standard error and percentage "
     "of {ref}'s mean cost on those seeds (the target's figure). The final term is measured where the "
