@@ -46,6 +46,8 @@ SUCCESS_NOTE = (
     "and their mean."
 )
 
+#: ``paper_single``'s paired-gap columns: seeds, mean difference, its standard error, percentage.
+PAIRED_COLUMNS = ("paired_runs", "cost_vs_ref", "cost_vs_ref_se", "cost_vs_ref_pct")
 #: Title of ``paper_single``'s table of the cost's terms and the paired gap (``ref``: the first planner).
 COST_TABLE = "The cost, term by term, and paired against {ref}"
 PAIRED_NOTE = (
@@ -124,16 +126,13 @@ def _cost_terms(episodes: list[dict], reference: list[dict]) -> dict[str, float]
     such seed)."""
     won = [e for e in episodes if e["success"]]
     out = {t: float(np.mean([e[t] for e in won])) if won else float("nan") for t in TERMS}
-    nan = {"paired_runs": float("nan"), "cost_vs_ref": float("nan"), "cost_vs_ref_se": float("nan"),
-           "cost_vs_ref_pct": float("nan")}  # fmt: skip
     if episodes is reference:
-        return {**out, **nan}
+        return {**out, **dict.fromkeys(PAIRED_COLUMNS, float("nan"))}
     try:
         p = paired({int(e["seed"]): e for e in reference}, {int(e["seed"]): e for e in episodes}, True)
     except ValueError:  # no seed that both flew successfully
-        return {**out, **nan}
-    return {**out, "paired_runs": p.n, "cost_vs_ref": p.mean, "cost_vs_ref_se": p.stderr,
-            "cost_vs_ref_pct": p.percent}  # fmt: skip
+        return {**out, **dict.fromkeys(PAIRED_COLUMNS, float("nan"))}
+    return {**out, **dict(zip(PAIRED_COLUMNS, (p.n, p.mean, p.stderr, p.percent), strict=True))}
 
 
 def _success(episodes: list[dict]) -> dict[str, float]:
@@ -244,6 +243,7 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
     """PRIMER vs PARM* on the single-trefoil scenario."""
     cells = [("single trefoil", {}, spec) for spec in s.planners]
     episodes = _flown(s, log, progress, cells)
+    reference = next(iter(episodes.values()))  # the first planner's: the paired gap's reference
     rows = []
     for (_, _, spec), eps in zip(cells, episodes.values(), strict=True):
         rows.append({
@@ -256,12 +256,11 @@ def paper_single(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> Suite
                 [e["transl_violation_rate"] > 0 or e["yaw_violation_rate"] > 0 for e in eps]
             )),
             "travel_time": mean_travel_time(eps),
+            **_cost_terms(eps, reference),
         })  # fmt: skip
-    for row, eps in zip(rows, episodes.values(), strict=True):
-        row.update(_cost_terms(eps, next(iter(episodes.values()))))
     columns = ["planner", "trajs", "runs", "cost", "compute_ms", "compute_mean_ms", "success", "success_lo",
                "success_hi", "obst_failure", "dyn_failure", "travel_time"]  # fmt: skip
-    terms = ["planner", "trajs", *TERMS, "paired_runs", "cost_vs_ref", "cost_vs_ref_se", "cost_vs_ref_pct"]
+    terms = ["planner", "trajs", *TERMS, *PAIRED_COLUMNS]
     ref = rows[0]["planner"]
     notes = [*_notes(episodes), PAIRED_NOTE.format(ref=ref)]
     tables = {COST_TABLE.format(ref=ref): terms}
