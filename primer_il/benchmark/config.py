@@ -15,7 +15,7 @@ from typing import Any
 from primer_env.config import EnvConfig
 from primer_il.inference import DEFAULT_PRECISION, PRECISIONS
 
-#: Episodes per cell of a full run (the issue asks for at least 20).
+#: Episodes per cell of a full run, where the suite file sets none (the issue asks for at least 20).
 DEFAULT_SEEDS = 20
 PLANNER_LABELS = {"primer": "PRIMER", "parm": "PARM", "parm_star": "PARM*"}
 
@@ -42,9 +42,12 @@ class PlannerSpec:
 
 @dataclass
 class SuiteSchema:
-    """Fields of the suite files (each suite reads the ones it needs)."""
+    """Fields of the suite files (each suite reads the ones it needs). ``seeds``: episodes per
+    cell of a full run (``None``: :data:`DEFAULT_SEEDS`); ``quick.seeds`` replaces it in a quick
+    run, and the command's ``seeds=`` in a full one."""
 
     name: str = "paper_multi"
+    seeds: int | None = None
     env: dict[str, Any] = field(default_factory=dict)
     cells: list[Any] = field(default_factory=list)
     planners: list[Any] = field(default_factory=list)
@@ -69,8 +72,8 @@ class BenchmarkConfig:
         checkpoint: the student (default: the shipped policy).
         precision: the student's MLP precision, ``int8`` (the default) or ``fp32``.
         quick: fewer seeds and smaller settings (the suite's ``quick:`` block).
-        seeds: episodes per cell (default 20; not with ``quick``, which uses the suite's
-            ``quick.seeds``, default 2).
+        seeds: episodes per cell (default: the suite file's ``seeds``, else 20; not with
+            ``quick``, which uses the suite's ``quick.seeds``, default 2).
         seed: the first episode seed.
         run_dir: the output directory; an existing one is resumed (its finished episodes are kept).
         output_root: where new runs go (``<root>/<suite>/<date-time>/``).
@@ -114,9 +117,13 @@ class SuiteSettings:
     publish: bool
 
 
+def _is_count(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 1
+
+
 def _positive_ints(name: str, values: Any) -> list[int]:
     values = list(values)
-    if not values or any(not isinstance(v, int) or isinstance(v, bool) or v < 1 for v in values):
+    if not values or not all(_is_count(v) for v in values):
         raise ValueError(f"suite.{name} must be a non-empty list of integers >= 1, got {values!r}")
     return values
 
@@ -132,8 +139,11 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
             f"seeds={data['seeds']!r} cannot go with quick=true, which flies suite.quick.seeds per cell; "
             "drop one of them"
         )
-    full_seeds = DEFAULT_SEEDS if data["seeds"] is None else data["seeds"]
-    if not isinstance(full_seeds, int) or isinstance(full_seeds, bool) or full_seeds < 1:
+    suite_seeds = DEFAULT_SEEDS if suite.get("seeds") is None else suite["seeds"]
+    if not _is_count(suite_seeds):
+        raise ValueError(f"suite.seeds must be an integer >= 1, got {suite_seeds!r}")
+    full_seeds = suite_seeds if data["seeds"] is None else data["seeds"]
+    if not _is_count(full_seeds):
         raise ValueError(f"seeds must be an integer >= 1, got {full_seeds!r}")
     quick_seeds = replaced.pop("seeds", 2)
     seeds = quick_seeds if quick else full_seeds
@@ -142,7 +152,7 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         raise ValueError(f"suite.quick has unknown fields {sorted(unknown)}")
     if quick:
         suite.update(replaced)
-    if not isinstance(seeds, int) or seeds < 1:
+    if not _is_count(seeds):
         raise ValueError(f"suite.quick.seeds must be an integer >= 1, got {seeds!r}")
     seed = data["seed"]
     if not isinstance(seed, int) or not 0 <= seed <= 2**32 - 1 - seeds:

@@ -21,7 +21,8 @@ def test_full_and_quick_settings_of_every_suite_validate():
                     "quick": quick,
                 }
             )
-            assert s.name == path.stem and len(s.seeds) == (suite["quick"].get("seeds", 2) if quick else 20)
+            full = suite["seeds"] or 20
+            assert s.name == path.stem and len(s.seeds) == (suite["quick"].get("seeds", 2) if quick else full)
 
 
 def _data(**changes):
@@ -34,6 +35,16 @@ def test_a_quick_run_is_not_published_unless_asked_and_takes_no_seed_count():
     with pytest.raises(ValueError, match="seeds=10 cannot go with quick=true"):
         settings(_data(quick=True, seeds=10))
     assert len(settings(_data(seeds=3)).seeds) == 3
+
+
+def test_the_suite_file_sets_a_full_runs_seeds_and_the_command_overrides_it():
+    suite = {**_data()["suite"], "seeds": 7}
+    assert len(settings(_data(suite=suite)).seeds) == 7
+    assert len(settings(_data(suite=suite, seeds=3)).seeds) == 3
+    assert len(settings(_data(suite=suite, quick=True)).seeds) == 2
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match=r"suite\.seeds must be an integer >= 1"):
+            settings(_data(suite={**suite, "seeds": bad}))
 
 
 def test_a_missing_checkpoint_is_refused_before_anything_flies(tmp_path):
