@@ -92,8 +92,8 @@ def main(argv: list[str] | None = None) -> None:
         print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
         sys.exit(2)
     print(report.markdown_table(report.main_columns(result), result.rows))
-    for title, columns in result.tables.items():
-        print(f"\n{title}:\n" + report.markdown_table(columns, result.rows))
+    for title, table in report.further_tables(result):
+        print(f"\n{title}:\n{table}")
     print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if published else ""))
 
 

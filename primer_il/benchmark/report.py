@@ -125,8 +125,8 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
         "",
         markdown_table(main_columns(result), result.rows),
     ]
-    for title, columns in result.tables.items():
-        text += ["", f"## {title}", "", markdown_table(columns, result.rows)]
+    for title, table in further_tables(result):
+        text += ["", f"## {title}", "", table]
     paper = paper_table(s.name)
     if paper is not None:
         text += ["", "## The paper's (i9-9900K, 16 threads)", "", markdown_table(*paper)]
@@ -146,6 +146,11 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
     if figures:
         text += ["", "## Figures", "", *[f"![{Path(f).stem}]({Path(f).name})" for f in figures]]
     (out / "results.md").write_text("\n".join(text) + "\n")
+
+
+def further_tables(result: SuiteResult) -> list[tuple[str, str]]:
+    """``(title, Markdown table)`` of each further table of ``result`` (``result.tables``)."""
+    return [(title, markdown_table(columns, result.rows)) for title, columns in result.tables.items()]
 
 
 def main_columns(result: SuiteResult) -> list[str]:
