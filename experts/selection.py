@@ -58,6 +58,9 @@ slower trajectory instead of the choice of a worse path. Four further repairs ar
   no candidate is feasible, and the drone hovers (the shipped policy on the single trefoil: 60 %
   of the first second's picks, a 0.4 s late start). Off by default: it flies the drone faster,
   and without the env's ``track_growth`` that cost collisions (docs/training/README.md).
+- ``refine`` (:mod:`experts.refinement`): a local random search around the pick, scored like any
+  candidate; its result replaces the pick only if it scores lower and passes the whole test (a
+  feasible pick is replaced only by a feasible one).
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.
@@ -67,6 +70,7 @@ their predicted splines from the observation, held at the end of the 6 s horizon
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -75,6 +79,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from experts.config import MAX_DOWN_ACC, ExpertConfig
+from experts.refinement import Refinement, refine
 from experts.scene import (
     Scene,
     inflated_half_sizes,
@@ -276,13 +281,14 @@ class Choice(NamedTuple):
 class Repairs:
     """The optional repairs of a learned planner's candidates (see the module docstring): the
     jerk-smoothing weight (``0``: off), retiming to the limits, snapping the end points onto the
-    goal, shrinking the copies that T_MAX cannot slow down enough. The default is none of them,
-    which is what an expert's solutions need."""
+    goal, shrinking the copies that T_MAX cannot slow down enough, and the local search around the
+    pick (``None``: off). The default is none of them, which is what an expert's solutions need."""
 
     smoothing: float = 0.0
     retime: bool = False
     snap_to_goal: bool = False
     shrink: bool = False
+    refine: Refinement | None = None
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
@@ -337,7 +343,25 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
             # infeasible if it also runs into another one.
             others = without_slots(scene, ~inside)
             collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
-    return Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
+    choice = Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
+    return _refined(scene, choice, cfg, repairs.refine) if repairs.refine is not None else choice
+
+
+def _refined(scene: Scene, choice: Choice, cfg: ExpertConfig, settings: Refinement) -> Choice:
+    """``choice`` replaced by the local search's result if that passes the whole test (with the
+    obstacles' boxes grown by ``settings.clearance``)."""
+    if settings.clearance:
+        cfg = dataclasses.replace(cfg, prediction_margin=cfg.prediction_margin + settings.clearance)
+
+    def trial(actions: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
+        m = _measure(scene, actions, cfg, between=False)
+        return m.cost + PENALTY * (m.collision + m.violation), (m.collision <= 0.0) & (m.violation <= 0.0)
+
+    found = refine(choice.action, choice.feasible, trial, settings)
+    if found is None:
+        return choice
+    full = _measure(scene, found[None], cfg)
+    return Choice(found, True) if full.collision[0] <= 0.0 and full.violation[0] <= 0.0 else choice
 
 
 def _verified_best(

@@ -93,6 +93,9 @@ class DaggerConfig:
         shrink: the selection's ``shrink`` repair (:class:`experts.selection.Repairs`) in the
             student's rollouts and validation flights, so that a policy meant to fly with it is
             trained and picked on the states it visits with it (off: the shipped planner's default).
+        refine: the selection's local search around the pick (:mod:`experts.refinement`) in the
+            student's rollouts and validation flights. Off by default: the shipped policy was
+            trained and picked without it (it was added afterwards, on top of that policy).
     """
 
     rounds: int = 8
@@ -113,6 +116,7 @@ class DaggerConfig:
     eval_episodes: int = 20
     eval_seed: int = 1_000_000_000
     shrink: bool = False
+    refine: bool = False
 
     def __post_init__(self) -> None:
         for name in ("rounds", "episodes_per_round", "parallel_envs", "beta_rounds", "epochs", "batch_size"):
@@ -121,8 +125,9 @@ class DaggerConfig:
                 raise ValueError(f"dagger.{name} must be an integer >= 1, got {val!r}")
         if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
             raise ValueError(f"dagger.eval_episodes must be an integer >= 0, got {self.eval_episodes!r}")
-        if not isinstance(self.shrink, bool):
-            raise ValueError(f"dagger.shrink must be true or false, got {self.shrink!r}")
+        for name in ("shrink", "refine"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"dagger.{name} must be true or false, got {getattr(self, name)!r}")
         if self.beta_schedule not in BETA_SCHEDULES:
             raise ValueError(
                 f"dagger.beta_schedule must be one of {BETA_SCHEDULES}, got {self.beta_schedule!r}"
@@ -286,7 +291,9 @@ class DaggerRun:
 
     def _student(self) -> StudentPlanner:
         """The student as it flies in this run's rollouts and validation."""
-        return StudentPlanner(self.policy, self.s.expert, shrink=self.s.dagger.shrink)
+        return StudentPlanner(
+            self.policy, self.s.expert, shrink=self.s.dagger.shrink, refine=self.s.dagger.refine
+        )
 
     def run_round(
         self, r: int, log: Logger, progress: Any = None, sync: Callable[[], None] | None = None

@@ -10,6 +10,7 @@
 student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
 its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third, ``mirror=false`` drops
 the candidates proposed for the reflected observation (:mod:`primer_il.inference`),
+``refine=false`` the local search around the pick (:mod:`experts.refinement`),
 ``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
 in the planner: an expert's objective, or the student's selection score (use the weights it was
@@ -61,6 +62,7 @@ class EvaluateConfig:
     snap_to_goal: bool = True  # primer: move the candidates' end points onto the goal
     shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
     mirror: bool | None = None  # primer: the reflected observation's candidates too (None: MIRROR)
+    refine: bool | None = None  # primer: the local search around the pick (None: REFINE)
     num_trajs: int | None = None  # experts: solutions per replan (default 1); primer: its K only
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -89,6 +91,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         given(cfg.weights),
         cfg.mirror,
         cfg.prediction_margin,
+        cfg.refine,
     )
 
 
@@ -105,10 +108,12 @@ def build_planner(
     weights: dict[str, float] | None = None,
     mirror: bool | None = None,
     prediction_margin: float | None = None,
+    refine: bool | None = None,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing`` and
-    ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`;
-    ``keep_when_infeasible``, ``retime``, ``snap_to_goal``, ``shrink`` and ``mirror`` as in
+    ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`,
+    ``refine`` to :data:`~primer_il.planner.REFINE`;
+    ``keep_when_infeasible``, ``retime``, ``snap_to_goal``, ``shrink``, ``mirror`` and ``refine`` as in
     :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
     ``configs/expert/`` with ``num_trajs`` solutions per replan, default 1). The student proposes
     its checkpoint's K candidates (twice that with the mirror): ``num_trajs``, if given, must be
@@ -120,10 +125,11 @@ def build_planner(
     weights = weights or {}
     if name == "primer":
         from primer_il.checkpoint import load_policy
-        from primer_il.planner import MIRROR, SMOOTHING, StudentPlanner
+        from primer_il.planner import MIRROR, REFINE, SMOOTHING, StudentPlanner
 
         smoothing = SMOOTHING if smoothing is None else smoothing
         mirror = MIRROR if mirror is None else mirror
+        refine = REFINE if refine is None else refine
         selection = None
         if weights or prediction_margin is not None:
             settings = {"weights": dataclasses.replace(CostWeights(), **weights)}
@@ -147,6 +153,7 @@ def build_planner(
             snap_to_goal=snap_to_goal,
             shrink=shrink,
             mirror=mirror,
+            refine=refine,
         )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner

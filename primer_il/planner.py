@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from experts.config import ExpertConfig
+from experts.refinement import Refinement
 from experts.selection import Repairs, select_checked
 from primer_il.inference import DEFAULT_PRECISION, InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
@@ -23,6 +24,15 @@ SMOOTHING = 30.0
 #: way; 600 seeds from 2,300,000,000: -0.56 +- 0.28, 597 -> 599 / 600; see docs/training/README.md.
 #: It costs about 0.2 ms per replan (1.22 against 1.02 ms, ``python -m primer_il.bench latency``).
 MIRROR = True
+#: Whether the pick is refined by the selection's local search (:mod:`experts.refinement`, with
+#: its default 0.2 m of extra clearance from the predicted obstacles). Off. Measured with the
+#: shipped policy against the same planner without it, on fresh seeds under a rule written first
+#: (docs/results/checks/s23/rule2.txt): single trefoil 398 / 400 against 397 / 400, travel 6.41
+#: against 6.93 s, paired cost -1.36 +- 0.39; 3 + 2 exchange 590 / 600 against 581 / 600; 1 + 2
+#: exchange 892 / 900 either way. But its full replanning step is 7.4 ms per drone among 8 drones
+#: and 6.8 among 32 (``speed`` suite; 1.39 and 1.54 ms without it in s21's run), over the 5 ms
+#: budget: its 256 trials cost more with every occupied slot, and crowds fill the slots.
+REFINE = False
 
 
 class StudentPlanner:
@@ -51,8 +61,10 @@ class StudentPlanner:
     default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
     offered retimed to its limits, and the candidates' end points are moved onto the goal;
     ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough.
-    ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's answers to the reflected
-    observation, reflected back (:mod:`primer_il.inference`). Measured
+    ``refine`` (:data:`REFINE`, off) searches around the pick for a lower-scored trajectory that is
+    as feasible (:mod:`experts.refinement`). ``mirror`` (:data:`MIRROR`) doubles the candidates
+    with the network's answers to the reflected observation, reflected back
+    (:mod:`primer_il.inference`). Measured
     with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
     travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
     (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.
@@ -69,10 +81,17 @@ class StudentPlanner:
         snap_to_goal: bool = True,
         shrink: bool = False,
         mirror: bool = MIRROR,
+        refine: bool = REFINE,
     ) -> None:
         self.network = InferencePolicy(policy, precision, mirror)
         self.selection_config = selection_config
-        self.repairs = Repairs(float(smoothing), bool(retime), bool(snap_to_goal), bool(shrink))
+        self.repairs = Repairs(
+            float(smoothing),
+            bool(retime),
+            bool(snap_to_goal),
+            bool(shrink),
+            Refinement() if refine else None,
+        )
         self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
 

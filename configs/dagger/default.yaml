@@ -16,3 +16,4 @@ mirror_prob: 0.5        # y -> -y reflection of frame f, an exact symmetry (prim
 eval_episodes: 50       # held-out validation episodes per round (about 5 s each round); they pick policy.pt
 eval_seed: 1000000000   # held-out seeds start here
 shrink: false           # the selection's shrink repair in the student's rollouts and validation
+refine: false           # the selection's local search in them (the shipped policy was trained without it)

@@ -8,6 +8,7 @@ import torch
 import primer_env
 from experts.config import ExpertConfig
 from experts.expert import Expert
+from experts.refinement import Refinement
 from experts.selection import Repairs, evaluate, select_checked
 from primer_env.core.cost import CostWeights
 from primer_il.evaluate import EvaluateConfig, WeightOverrides, make_planner
@@ -88,6 +89,8 @@ def test_the_repairs_reach_the_planner_from_evaluate():
     assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True)
     off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0))
     assert off.repairs == Repairs(0.0, False, False)
+    refined = make_planner(EvaluateConfig(refine=True, shrink=True))
+    assert refined.repairs == Repairs(SMOOTHING, True, True, True, Refinement())
 
 
 def test_weight_overrides_reach_the_selection_and_the_experts():

@@ -74,6 +74,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("dagger.lr_schedule=step", "dagger.lr_schedule"),
         ("dagger.lr_min=0.1", "dagger.lr_min"),
         ("dagger.shrink=maybe", "dagger.shrink"),
+        ("dagger.refine=maybe", "dagger.refine"),
         ("mix=nope", "mix"),
         ("mix.variants=[{scenario: nope}]", "mix.variants[0]"),
     ],
@@ -148,14 +149,18 @@ def test_the_default_config_trains_on_the_papers_scenarios():
     assert none.env_mix == ()
 
 
-def test_dagger_shrink_reaches_the_students_rollouts_and_validation(tmp_path):
+def test_dagger_shrink_and_refine_reach_the_students_rollouts_and_validation(tmp_path):
+    from experts.refinement import Refinement
     from primer_il.config import TrainConfig, settings_from
     from primer_il.dagger import DaggerRun
     from primer_il.overrides import compose_checked
     from primer_il.train import CONFIG_DIR
 
     for flag in (False, True):
-        cfg = compose_checked([f"dagger.shrink={flag}"], CONFIG_DIR, "train", TrainConfig, ("mix",))
+        overrides = [f"dagger.shrink={flag}", f"dagger.refine={flag}"]
+        cfg = compose_checked(overrides, CONFIG_DIR, "train", TrainConfig, ("mix",))
         settings, _, _ = settings_from(cfg)
         run = DaggerRun(settings, tmp_path / str(flag), executor=None)
-        assert run._student().repairs.shrink is flag
+        repairs = run._student().repairs
+        assert repairs.shrink is flag
+        assert repairs.refine == (Refinement() if flag else None)
