@@ -3,8 +3,8 @@
 A learned planner's candidates imitate the expert's solutions, but none of them sits at a local
 minimum of the cost the expert optimizes: the student's total time and control points are off by
 a little everywhere, and the selection can only choose among them. Scoring one candidate takes
-the compiled scorer about 10 us, so a few hundred trials around the pick fit in a replanning
-budget of a few milliseconds. :func:`refine` runs such a search:
+the compiled scorer 5-20 us (more with every occupied observation slot), so a few hundred trials
+around the pick take 1.5-6 ms. :func:`refine` runs such a search:
 
 - each round draws ``samples`` Gaussian perturbations of the incumbent, one standard deviation
   per coordinate given in metres, radians and seconds (:meth:`Refinement.steps`): the free

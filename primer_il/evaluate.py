@@ -10,7 +10,7 @@
 student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``snap_to_goal=false``
 its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third, ``mirror=false`` drops
 the candidates proposed for the reflected observation (:mod:`primer_il.inference`),
-``refine=false`` the local search around the pick (:mod:`experts.refinement`),
+``refine=true`` adds a local search around the pick (:mod:`experts.refinement`, off by default),
 ``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
 in the planner: an expert's objective, or the student's selection score (use the weights it was
