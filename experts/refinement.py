@@ -3,8 +3,10 @@
 A learned planner's candidates imitate the expert's solutions, but none of them sits at a local
 minimum of the cost the expert optimizes: the student's total time and control points are off by
 a little everywhere, and the selection can only choose among them. Scoring one candidate takes
-the compiled scorer 5-20 us (more with every occupied observation slot), so a few hundred trials
-around the pick take 1.5-6 ms. :func:`refine` runs such a search:
+the compiled scorer 5-20 us (more with every occupied observation slot), so tens of trials
+around the pick fit in a replanning budget of a few milliseconds. :func:`refine` runs such a
+search (by default 8 rounds of 8 trials: 32 per round took 7.4 ms per drone among 8 drones, over
+the 5 ms budget; docs/results/checks/s23):
 
 - each round draws ``samples`` Gaussian perturbations of the incumbent, one standard deviation
   per coordinate given in metres, radians and seconds (:meth:`Refinement.steps`): the free
@@ -48,7 +50,7 @@ class Refinement:
     predictions are what is uncertain). A feasible pick without that room is scored with the
     grown boxes' penalty, so a trial that has the room replaces it even at a higher cost."""
 
-    samples: int = 32
+    samples: int = 8
     rounds: int = 8
     position_step: float = 0.1
     yaw_step: float = 0.05

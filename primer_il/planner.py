@@ -24,14 +24,14 @@ SMOOTHING = 30.0
 #: way; 600 seeds from 2,300,000,000: -0.56 +- 0.28, 597 -> 599 / 600; see docs/training/README.md.
 #: It costs about 0.2 ms per replan (1.22 against 1.02 ms, ``python -m primer_il.bench latency``).
 MIRROR = True
-#: Whether the pick is refined by the selection's local search (:mod:`experts.refinement`, with
-#: its default 0.2 m of extra clearance from the predicted obstacles). Off. Measured with the
-#: shipped policy against the same planner without it, on fresh seeds under a rule written first
-#: (docs/results/checks/s23/rule2.txt): single trefoil 398 / 400 against 397 / 400, travel 6.41
-#: against 6.93 s, paired cost -1.36 +- 0.39; 3 + 2 exchange 590 / 600 against 581 / 600; 1 + 2
-#: exchange 892 / 900 either way. But its full replanning step is 7.4 ms per drone among 8 drones
-#: and 6.8 among 32 (``speed`` suite; 1.39 and 1.54 ms without it in s21's run), over the 5 ms
-#: budget: its 256 trials cost more with every occupied slot, and crowds fill the slots.
+#: Whether the pick is refined by the selection's local search (:mod:`experts.refinement`: 8
+#: trials per round, 0.2 m of extra clearance from the predicted obstacles). Off until every
+#: benchmark suite has been flown with it. Measured with the shipped policy against the same
+#: planner without it, on fresh seeds under rules written first (docs/results/checks/s23):
+#: single trefoil 398 / 400 against 400 / 400, 0.43 s faster, paired cost -0.78 +- 0.36; 3 + 2
+#: exchange 591 / 600 against 588 / 600; 1 + 2 exchange 893 / 900 against 890 / 900; full step
+#: 1.78 / 2.68 / 3.01 ms per drone among 1 / 8 / 32 drones. With 32 trials per round it took
+#: 7.43 ms among 8 drones, over the 5 ms budget.
 REFINE = False
 
 

@@ -84,9 +84,11 @@ def _rough_copy(label_action, time_shift, sigma=0.1, seed=0):
 
 
 def _plain_and_refined(obs, rough):
-    """The pick without and with the search (without its clearance, so that both are scored alike)."""
+    """The pick without and with the search (32 trials per round; without its clearance, so that
+    both are scored alike)."""
+    search = Refinement(samples=32, clearance=0.0)
     plain = select_checked(obs, rough, CFG, Repairs(retime=True))
-    refined = select_checked(obs, rough, CFG, Repairs(retime=True, refine=Refinement(clearance=0.0)))
+    refined = select_checked(obs, rough, CFG, Repairs(retime=True, refine=search))
     return plain, refined, evaluate(obs, np.stack([plain.action, refined.action]), CFG)
 
 
@@ -147,7 +149,7 @@ def test_with_clearance_the_search_moves_a_pick_away_from_a_predicted_obstacle()
     assert evaluate(obs, straight, CFG).collision[0] == 0
     assert evaluate(obs, straight, grown).collision[0] > 0
     plain = select_checked(obs, straight, CFG)
-    roomy = select_checked(obs, straight, CFG, Repairs(refine=Refinement(clearance=0.1)))
+    roomy = select_checked(obs, straight, CFG, Repairs(refine=Refinement(samples=32, clearance=0.1)))
     np.testing.assert_array_equal(plain.action, straight[0])
     assert roomy.feasible and not np.array_equal(roomy.action, straight[0])
     assert evaluate(obs, roomy.action[None], grown).collision[0] == 0
