@@ -11,8 +11,9 @@ the 5 ms budget; docs/results/checks/s23):
 - each round draws ``samples`` Gaussian perturbations of the incumbent, one standard deviation
   per coordinate given in metres, radians and seconds (:meth:`Refinement.steps`): the free
   position control points q3..q6, the six free yaw control points and the total time. The end
-  point q7 is held: the selection has snapped it onto the goal, and letting it move traded the
-  final position for a shorter time (its weight is 100 per square metre; tried on 200 seeds);
+  point q7 is held (the selection has snapped it onto the goal, unless the snapped candidates
+  were all infeasible): letting it move traded the final position for a shorter time (its weight
+  is 100 per square metre; tried on 200 seeds);
 - the lowest-scored trial replaces the incumbent if it scores lower; a round without a gain
   halves the steps;
 - when the pick is feasible, a trial must be too (clear of every box at its samples and within
@@ -26,6 +27,7 @@ so one observation always gives one action.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -59,13 +61,14 @@ class Refinement:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("samples", "rounds"):
+        for name, least in (("samples", 1), ("rounds", 1), ("seed", 0)):
             val = getattr(self, name)
-            if not isinstance(val, int) or isinstance(val, bool) or val < 1:
-                raise ValueError(f"refinement {name} must be an integer >= 1, got {val!r}")
+            if not isinstance(val, int) or isinstance(val, bool) or val < least:
+                raise ValueError(f"refinement {name} must be an integer >= {least}, got {val!r}")
         for name in ("position_step", "yaw_step", "time_step", "clearance"):
             val = getattr(self, name)
-            if not (np.isfinite(val) and val >= 0.0):
+            real = isinstance(val, numbers.Real) and not isinstance(val, bool)
+            if not (real and np.isfinite(val) and val >= 0.0):
                 raise ValueError(f"refinement {name} must be a finite number >= 0, got {val!r}")
 
     def steps(self) -> FloatArray:

@@ -33,7 +33,7 @@ among the collision-free candidates, or the lowest score overall when none is co
 stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
 the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
 repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path. Four further repairs are options
+slower trajectory instead of the choice of a worse path. Five further repairs are options
 (:class:`Repairs`), for a learned planner's candidates:
 
 - ``smoothing``: the candidates are replaced by their jerk-regularized versions first
@@ -59,8 +59,12 @@ slower trajectory instead of the choice of a worse path. Four further repairs ar
   of the first second's picks, a 0.4 s late start). Off by default: it flies the drone faster,
   and without the env's ``track_growth`` that cost collisions (docs/training/README.md).
 - ``refine`` (:mod:`experts.refinement`): a local random search around the pick, scored like any
-  candidate; its result replaces the pick only if it scores lower and passes the whole test (a
-  feasible pick is replaced only by a feasible one).
+  candidate but with the obstacles' boxes grown by its ``clearance``; its result replaces the
+  pick only if it scores lower so and passes the whole test with those boxes (a feasible pick is
+  replaced only by a feasible one). As the pick itself is scored with the grown boxes, the result
+  may cost more than a pick that lacked that room. It runs on each pick made: when no snapped
+  candidate is feasible, on the snapped pick and then, unless that became feasible, on the
+  originals' pick (twice the time).
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.
@@ -293,6 +297,8 @@ class Repairs:
     def __post_init__(self) -> None:
         if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
             raise ValueError(f"smoothing must be a finite number >= 0, got {self.smoothing}")
+        if self.refine is not None and not isinstance(self.refine, Refinement):
+            raise ValueError(f"refine must be a Refinement or None, got {self.refine!r}")
 
 
 def select(

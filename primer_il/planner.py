@@ -61,10 +61,10 @@ class StudentPlanner:
     default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
     offered retimed to its limits, and the candidates' end points are moved onto the goal;
     ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough.
-    ``refine`` (:data:`REFINE`, off) searches around the pick for a lower-scored trajectory that is
-    as feasible (:mod:`experts.refinement`). ``mirror`` (:data:`MIRROR`) doubles the candidates
-    with the network's answers to the reflected observation, reflected back
-    (:mod:`primer_il.inference`). Measured
+    ``refine`` (:data:`REFINE`, off) searches around the pick for a trajectory that scores lower
+    with the obstacles' boxes grown by 0.2 m and is as feasible (:mod:`experts.refinement`).
+    ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's answers to the
+    reflected observation, reflected back (:mod:`primer_il.inference`). Measured
     with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
     travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
     (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.

@@ -15,6 +15,7 @@ from primer_env.core.trajectory import (
     POS_SCALE,
     T_MAX,
     T_MIN,
+    YAW_SCALE,
     action_from_duration,
 )
 from primer_env.observation import FIT_TIMES, OWN_DIM, fit_ctrl
@@ -55,20 +56,27 @@ def test_a_feasible_start_only_moves_to_acceptable_trials():
 
 
 def test_steps_are_the_settings_in_the_actions_units():
-    steps = Refinement(position_step=0.25, yaw_step=0.0, time_step=0.57).steps()
+    steps = Refinement(position_step=0.25, yaw_step=0.3, time_step=0.57).steps()
     np.testing.assert_allclose(steps[:12], 0.25 / POS_SCALE)
-    np.testing.assert_array_equal(steps[12:21], 0.0)
+    np.testing.assert_array_equal(steps[12:15], 0.0)  # q7, the end point
+    np.testing.assert_allclose(steps[15:21], 0.3 / YAW_SCALE)
     assert steps[21] == pytest.approx(0.57 / ((T_MAX - T_MIN) / 2))
 
 
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [({"samples": 0}, "samples"), ({"rounds": 2.5}, "rounds"), ({"position_step": -0.1}, "position_step"),
-     ({"time_step": float("nan")}, "time_step")],
+     ({"time_step": float("nan")}, "time_step"), ({"seed": -1}, "seed"), ({"yaw_step": "0.1"}, "yaw_step"),
+     ({"clearance": True}, "clearance")],
 )  # fmt: skip
 def test_bad_settings_are_refused_by_name(kwargs, name):
     with pytest.raises(ValueError, match=name):
         Refinement(**kwargs)
+
+
+def test_repairs_take_a_refinement_or_none():
+    with pytest.raises(ValueError, match="refine"):
+        Repairs(refine=True)
 
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=1)
