@@ -60,7 +60,7 @@ slower trajectory instead of the choice of a worse path. Five further repairs ar
   and without the env's ``track_growth`` that cost collisions (docs/training/README.md).
 - ``refine`` (:mod:`experts.refinement`): a local random search around the pick, scored like any
   candidate but with the obstacles' boxes grown by its ``clearance``; its result replaces the
-  pick only if it scores lower so and passes the whole test with those boxes (a feasible pick is
+  pick only if it scores lower that way and passes the whole test with those boxes (a feasible pick is
   replaced only by a feasible one). As the pick itself is scored with the grown boxes, the result
   may cost more than a pick that lacked that room. It runs on each pick made: when no snapped
   candidate is feasible, on the snapped pick and then, unless that became feasible, on the
@@ -222,8 +222,13 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool
     )
 
 
+def _score(m: _Measured) -> FloatArray:
+    """The ranking score of each measured candidate (see the module docstring)."""
+    return m.cost + PENALTY * (m.collision + m.violation)
+
+
 def _ranked(m: _Measured) -> Scores:
-    score = m.cost + PENALTY * (m.collision + m.violation)
+    score = _score(m)
     free_of_collision = m.collision <= 0.0
     pool = np.where(free_of_collision, score, np.inf) if free_of_collision.any() else score
     return Scores(m.cost, m.collision, m.violation, score, int(np.argmin(pool)), m.peak_ratio)
@@ -361,7 +366,7 @@ def _refined(scene: Scene, choice: Choice, cfg: ExpertConfig, settings: Refineme
 
     def trial(actions: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         m = _measure(scene, actions, cfg, between=False)
-        return m.cost + PENALTY * (m.collision + m.violation), (m.collision <= 0.0) & (m.violation <= 0.0)
+        return _score(m), (m.collision <= 0.0) & (m.violation <= 0.0)
 
     found = refine(choice.action, choice.feasible, trial, settings)
     if found is None:
