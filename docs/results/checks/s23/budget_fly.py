@@ -11,6 +11,7 @@ import json
 import sys
 
 import numpy as np
+from cells import env_kwargs  # this folder (the script's own directory is on sys.path)
 
 from experts.refinement import Refinement
 from primer_il.evaluate import build_planner
@@ -23,12 +24,7 @@ samples, cell, first, last, out = (
     int(sys.argv[4]),
     sys.argv[5],
 )
-if cell == "single":
-    kw = dict(scenario="single_trefoil", max_time=30.0, compute_latency=0.15)
-else:
-    kw = dict(scenario="position_exchange", num_drones=int(cell), num_obstacles=2, radius=3.0,
-              obstacle_size=0.5, v_max=2.0, a_max=10.0, j_max=30.0, latency_mode="measured",
-              deconfliction=True, max_time=30.0)  # fmt: skip
+kw = env_kwargs(cell)
 planner = build_planner("primer", refine=samples > 0)
 if samples:
     planner.repairs = dataclasses.replace(planner.repairs, refine=Refinement(samples=samples))

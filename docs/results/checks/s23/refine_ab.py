@@ -5,7 +5,8 @@
 CELL is ``single`` (``paper_single``'s trefoil with the env's fixed latency, 0.15 s, as in
 docs/results/checks/s22/single_8000_compare.txt) or ``1`` / ``3`` (drones in ``paper_multi``'s
 exchange: measured latency, deconfliction on); ENV_JSON changes env fields, e.g.
-'{"track_growth": 0.6}'; ``on:0.1`` sets the search's ``clearance`` to 0.1 m. Writes every
+'{"track_growth": 0.6}'. ``on`` is the search of rule.txt (32 trials per round, no clearance),
+``on:0.2`` that of rule2.txt (the same with 0.2 m clearance). Writes every
 episode's metrics to OUT.json and prints one line: success, mean travel and cost over the
 successes, failed seeds, and the median compute time of a replanning step.
 """
@@ -15,22 +16,19 @@ import json
 import sys
 
 import numpy as np
+from cells import env_kwargs  # this folder (the script's own directory is on sys.path)
 
 from experts.refinement import Refinement
 from primer_il.evaluate import build_planner
 from primer_il.evaluation import fly
 
 cell, first, last, mode, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], sys.argv[5]
-if cell == "single":
-    kw = dict(scenario="single_trefoil", max_time=30.0, compute_latency=0.15)
-else:
-    kw = dict(scenario="position_exchange", num_drones=int(cell), num_obstacles=2, radius=3.0,
-              obstacle_size=0.5, v_max=2.0, a_max=10.0, j_max=30.0, latency_mode="measured",
-              deconfliction=True, max_time=30.0)  # fmt: skip
+kw = env_kwargs(cell)
 kw.update(json.loads(sys.argv[6]) if len(sys.argv) > 6 else {})
 planner = build_planner("primer", refine=mode != "off")
-if mode.startswith("on:"):
-    planner.repairs = dataclasses.replace(planner.repairs, refine=Refinement(clearance=float(mode[3:])))
+if mode != "off":  # the settings of rule.txt and rule2.txt, whatever the option's defaults now are
+    clearance = float(mode[3:]) if mode.startswith("on:") else 0.0
+    planner.repairs = dataclasses.replace(planner.repairs, refine=Refinement(samples=32, clearance=clearance))
 res = fly(planner, kw, range(first, last))
 with open(out, "w") as f:
     json.dump(res, f)
