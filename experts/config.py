@@ -41,6 +41,13 @@ class ExpertConfig:
             the student's exchanges measurably safer (docs/results/README.md, 2026-12-20).
         time_factor: PARM's total time as a multiple of the double-integrator minimum time.
         fov_x_deg: the camera's horizontal field of view (the FOV cost's cone).
+        fov_y_deg: the camera's vertical field of view, or ``None`` (the default). ``None`` gives
+            DESIGN section 9's circular cone of half-angle ``fov_x / 2``, which leaves the
+            vertical field unused (as the original code did): an obstacle 30 deg above the
+            camera axis counts as in view although the 76 x 47 deg frustum misses it. A value
+            gives the elliptic cone inscribed in the ``fov_x`` by ``fov_y`` frustum
+            (:func:`primer_env.core.cost.fov_stretch`): inside it means inside the frustum, and a
+            centred obstacle pays the same as with the circular cone.
         fov_samples: Simpson samples of the FOV integral (odd, >= 3). 29: with 15, IPOPT found
             paths whose FOV term was low at the samples and high between them (a dense integral
             of the label 3.5 above the NLP's on average, 66 at worst; 0.13 and 4.0 with 29).
@@ -61,6 +68,7 @@ class ExpertConfig:
     prediction_margin: float = 0.0
     time_factor: float = 1.1
     fov_x_deg: float = 76.0
+    fov_y_deg: float | None = None
     fov_samples: int = 29
     obstacle_samples: int = 2
     max_iter: int = 200
@@ -87,6 +95,12 @@ class ExpertConfig:
             )
         if not 0.0 < self.fov_x_deg < 180.0:
             raise ValueError(f"fov_x_deg must be in (0, 180) degrees, got {self.fov_x_deg}")
+        if self.fov_y_deg is not None and not (
+            isinstance(self.fov_y_deg, (int, float))
+            and not isinstance(self.fov_y_deg, bool)
+            and 0.0 < self.fov_y_deg < 180.0
+        ):
+            raise ValueError(f"fov_y_deg must be None or in (0, 180) degrees, got {self.fov_y_deg!r}")
         if self.fov_samples < 3 or self.fov_samples % 2 == 0:
             raise ValueError(f"fov_samples must be odd and >= 3 (Simpson's rule), got {self.fov_samples}")
         if not isinstance(self.extra_guesses, int) or self.extra_guesses < 0:

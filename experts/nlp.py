@@ -9,8 +9,9 @@ parameters.
 
 Cost (DESIGN section 9): ``c_jerk int |j|^2 + c_yaw int yaw''^2 + c_final |p(T) - G|^2 + c_time T
 + c_fov sum_i int f_i^3`` with ``f_i = cos(fov_x / 2) - cos(angle between the camera axis and obstacle
-i)``, summed over every obstacle slot, by Simpson's rule. The camera axis follows from the
-acceleration and the yaw (thrust along ``a + g e_z``, the Hopf-fibration heading of
+i)``, summed over every obstacle slot, by Simpson's rule (with ``fov_y_deg`` set, the angle of
+the elliptic cone inscribed in the frustum: :func:`primer_env.core.cost.fov_stretch`). The camera
+axis follows from the acceleration and the yaw (thrust along ``a + g e_z``, the Hopf-fibration heading of
 ``primer_env.core.camera``).
 
 Constraints: velocity, acceleration, jerk and yaw-rate limits on the control points of the
@@ -40,6 +41,7 @@ from numpy.typing import NDArray
 from experts.config import MAX_DOWN_ACC, ExpertConfig
 from primer_env.core.bspline import derivative_ctrl, segment_matrices
 from primer_env.core.camera import GRAVITY
+from primer_env.core.cost import fov_stretch
 from primer_env.core.trajectory import (
     NUM_SEG,
     POS_DEGREE,
@@ -103,15 +105,16 @@ def _spline_at(ctrl: ca.SX, t: ca.SX) -> ca.SX:
     return value.T
 
 
-def _camera_axis(acc: ca.SX, yaw: ca.SX) -> ca.SX:
-    """Body x axis from the acceleration (3,) and yaw, as in ``primer_env.core.camera``."""
+def _camera_axes(acc: ca.SX, yaw: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Body x (the camera axis) and body z (the thrust axis, the camera's up) from the
+    acceleration (3,) and yaw, as in ``primer_env.core.camera``."""
     xi = acc + ca.DM([0.0, 0.0, GRAVITY])
     # The small constants keep value and gradient finite at the chart's singularities (no thrust,
     # or thrust straight down), where the camera axis is undefined anyway.
     zb = xi / ca.sqrt(ca.sumsqr(xi) + 1e-9)
     w = ca.vertcat(zb[0], zb[1], 0.0) / (1.0 + zb[2] + 1e-9) + ca.DM([0.0, 0.0, 1.0])
     cy, sy = ca.cos(yaw), ca.sin(yaw)
-    return ca.vertcat(cy, sy, 0.0) - (zb[0] * cy + zb[1] * sy) * w
+    return ca.vertcat(cy, sy, 0.0) - (zb[0] * cy + zb[1] * sy) * w, zb
 
 
 class TrajectoryNLP:
@@ -235,6 +238,7 @@ class TrajectoryNLP:
             simpson = np.ones(m)
             simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
             cos_half = float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0))
+            stretch = fov_stretch(cfg.fov_x_deg, cfg.fov_y_deg)
             for kk in range(m):
                 tau = kk / (m - 1)
                 j = min(int(tau * NUM_SEG), NUM_SEG - 1)
@@ -243,10 +247,13 @@ class TrajectoryNLP:
                 pos = c[0] + u * (c[1] + u * (c[2] + u * c[3]))
                 acc = (2 * c[2] + 6 * c[3] * u) / h**2
                 yaw = yc[j][0] + u * (yc[j][1] + u * yc[j][2])
-                axis = _camera_axis(acc, yaw)
+                axis, up = _camera_axes(acc, yaw)
                 for o in range(self.num_obstacles):
                     rel = _spline_at(slot_ctrl[o], tau * total_t) - pos
-                    f = cos_half - ca.dot(axis, rel) / ca.sqrt(ca.sumsqr(rel) + 1e-9)
+                    dist2 = ca.sumsqr(rel) + 1e-9
+                    if stretch:  # the elliptic cone; without it the graph is the circular cone's
+                        dist2 = dist2 + stretch * ca.dot(up, rel) ** 2
+                    f = cos_half - ca.dot(axis, rel) / ca.sqrt(dist2)
                     fov += simpson[kk] * f**3
             fov *= total_t / (m - 1) / 3.0
         cost = w.jerk * jerk + w.yaw * yaw_acc + w.final * final + w.time * total_t + w.fov * fov

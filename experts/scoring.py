@@ -212,6 +212,7 @@ def score_candidates(
     limits,  # (5,) v, a, j, yaw rate, downward acceleration
     weights,  # (5,) yaw, final, time, fov, jerk
     cos_half_fov,
+    fov_stretch,  # 0: the circular cone; > 0: the elliptic cone (primer_env.core.cost.fov_stretch)
     gravity,
     between,  # also test the time between samples (_depth_since); False: the samples only
 ):  # pragma: no cover - compiled
@@ -320,6 +321,7 @@ def score_candidates(
             jerk_cost += quad[i] * (deriv[3, 0] ** 2 + deriv[3, 1] ** 2 + deriv[3, 2] ** 2)
             px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]
             ex = ey = ez = 0.0
+            za, zb, zc = 0.0, 0.0, 1.0
             if num_obstacles > 0:
                 # Camera (body x) axis: the minimal rotation e_z -> thrust axis, then the yaw.
                 xi0, xi1, xi2 = deriv[2, 0], deriv[2, 1], deriv[2, 2] + gravity
@@ -343,7 +345,11 @@ def score_candidates(
                 _point(slot_ctrl[o], t, horizon, seg_mats, centre)
                 if o < num_obstacles:
                     rx, ry, rz = centre[0] - px, centre[1] - py, centre[2] - pz
-                    dist = max(np.sqrt(rx * rx + ry * ry + rz * rz), 1e-9)
+                    dist2 = rx * rx + ry * ry + rz * rz
+                    if fov_stretch != 0.0:
+                        up = rx * za + ry * zb + rz * zc
+                        dist2 += fov_stretch * up * up
+                    dist = max(np.sqrt(dist2), 1e-9)
                     f = cos_half_fov - (rx * ex + ry * ey + rz * ez) / dist
                     rate += f * f * f
                     if not near[o]:

@@ -95,6 +95,7 @@ from experts.scoring import score_candidates
 from experts.smoothing import smoothed
 from primer_env.core.bspline import BSpline, segment_matrices
 from primer_env.core.camera import GRAVITY
+from primer_env.core.cost import fov_stretch
 from primer_env.core.trajectory import (
     NUM_POS_CTRL,
     NUM_SEG,
@@ -216,6 +217,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool
             np.array([lim.v, lim.a, lim.j, lim.yaw_rate, MAX_DOWN_ACC], dtype=float),
             np.array([w.yaw, w.final, w.time, w.fov, w.jerk], dtype=float),
             float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
+            fov_stretch(cfg.fov_x_deg, cfg.fov_y_deg),
             GRAVITY,
             between,
         )

@@ -7,6 +7,9 @@
 camera axis, so the cubed term rewards keeping obstacles centred and penalizes losing them. It is
 summed over every obstacle (the paper's multi-obstacle term). The environment's metrics evaluate
 this cost on the executed trajectory; the experts minimize its symbolic twin.
+
+An expert may instead measure the angle in an elliptic cone (:func:`fov_stretch`) that knows the
+camera's vertical field of view; the metrics keep the circular cone above.
 """
 
 from __future__ import annotations
@@ -60,6 +63,23 @@ def fov_rate(cos_angle: ArrayLike, fov_x_deg: float, mask: ArrayLike | None = No
     if mask is not None:
         f3 = np.where(mask, f3, 0.0)
     return f3.sum(axis=-1)
+
+
+def fov_stretch(fov_x_deg: float, fov_y_deg: float | None) -> float:
+    """The FOV term's vertical stretch ``s``: ``0`` for the circular cone (``fov_y_deg`` ``None``).
+
+    With ``r`` the direction to an obstacle, ``x`` the camera axis and ``z`` the camera's up
+    axis (the thrust axis), ``x.r / sqrt(|r|^2 + s (z.r)^2)`` is the cosine of the angle after
+    the image plane's vertical coordinate is scaled by ``k = tan(fov_x / 2) / tan(fov_y / 2)``
+    (``s = k^2 - 1``). That angle reaches ``fov_x / 2`` on the ellipse with half-axes
+    ``tan(fov_x / 2)`` and ``tan(fov_y / 2)``, which is inscribed in the frustum's rectangle: an
+    obstacle that the term counts as in view is in view, and one on the axis scores as with the
+    circular cone.
+    """
+    if fov_y_deg is None:
+        return 0.0
+    k = np.tan(np.deg2rad(fov_x_deg) / 2.0) / np.tan(np.deg2rad(fov_y_deg) / 2.0)
+    return float(k * k - 1.0)
 
 
 @functools.lru_cache(maxsize=8)

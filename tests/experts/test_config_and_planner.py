@@ -33,6 +33,9 @@ def test_config_files_build_the_expert(name: str) -> None:
         ({"margin": float("nan")}, "margin"),
         ({"prediction_margin": -0.1}, "prediction_margin"),
         ({"time_factor": 0.5}, "time_factor"),
+        ({"fov_y_deg": 0.0}, "fov_y_deg"),
+        ({"fov_y_deg": "47"}, "fov_y_deg"),
+        ({"fov_y_deg": True}, "fov_y_deg"),
         ({"colour": 1}, "colour"),
     ],
 )

@@ -117,6 +117,26 @@ def test_fov_term_prefers_keeping_the_obstacles_in_view() -> None:
     assert fov["toward"] < fov["away"]  # lower cost = better: in view the cubed term is negative
 
 
+def test_the_elliptic_fov_term_counts_an_obstacle_above_the_view_as_out_of_it() -> None:
+    """A drone hovering 1.5 m below and 2 m behind an obstacle, looking at it (elevation 37 deg):
+    inside the circular cone (half-angle 38 deg), above the 47 deg frustum. With ``fov_y_deg`` the
+    term pays for it; level with the camera both terms agree."""
+    terms = {}
+    for fov_y in (None, 47.0):
+        ex = Expert(ExpertConfig(fov_y_deg=fov_y))
+        nlp = ex.nlp(1, 0)
+        x = np.concatenate([np.zeros(15), np.zeros(6), [3.0], np.zeros(nlp.num_x - 22)])
+        for name, height in (("above", 1.5), ("level", 0.0)):
+            ctrl = np.tile([2.0, 0.0, height], (1, 10, 1))  # a resting obstacle
+            params = nlp.pack_params(
+                np.zeros(3), np.zeros(3), 0.0, np.zeros(3), ctrl, np.full((1, 3), 0.3), np.zeros((1, 3))
+            )
+            terms[fov_y, name] = float(nlp.cost_terms(x, params)[4])
+    assert terms[None, "above"] < 0.0 < terms[47.0, "above"]
+    assert terms[47.0, "level"] == pytest.approx(terms[None, "level"], rel=1e-6)
+    assert terms[None, "level"] < 0.0
+
+
 @pytest.mark.parametrize(
     "obs",
     [

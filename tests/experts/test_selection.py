@@ -35,6 +35,19 @@ def test_cost_matches_the_experts_objective(scene):
     assert np.all(scores.collision == 0) and np.all(scores.violation == 0)
 
 
+def test_the_elliptic_fov_term_is_scored_like_the_elliptic_expert():
+    """With ``fov_y_deg`` the selection scores the elliptic expert's objective, not the circular."""
+    env = primer_env.parallel_env(scenario="single_trefoil", perception="oracle")
+    obs = env.reset(seed=3)[0]["drone_0"]  # the trefoil's track moves up and down
+    elliptic = ExpertConfig(variant="parm_star", num_trajs=2, fov_y_deg=47.0)
+    label = Expert(elliptic).solve(obs)
+    assert label.ok
+    scores = evaluate(obs, label.actions, elliptic)
+    np.testing.assert_allclose(scores.cost, label.costs, rtol=0.02)
+    circular = evaluate(obs, label.actions, CFG)
+    assert np.all(np.abs(scores.cost - circular.cost) > 0.02 * np.abs(scores.cost))
+
+
 def test_the_expert_beats_noise_and_the_best_is_chosen(scene):
     obs, label = scene
     noise = np.random.default_rng(0).uniform(-0.3, 0.3, (4, 22))

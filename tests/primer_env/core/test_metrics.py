@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate, total_cost
+from primer_env.core.camera import Camera
+from primer_env.core.cost import CostWeights, cos_off_axis, fov_rate, fov_stretch, total_cost
 from primer_env.core.metrics import METRIC_KEYS, DynamicLimits, EpisodeMetrics
 
 DT = 0.01  # the simulation step: 10 samples per 0.1 s frame
@@ -272,3 +273,32 @@ def test_fov_integrand_sign_and_sum_over_obstacles():
 def test_cost_weights_validation(field):
     with pytest.raises(ValueError, match=field):
         CostWeights(**{field: -1.0})
+
+
+def _elliptic_cos(rel: np.ndarray, stretch: float) -> np.ndarray:
+    """The experts' angle with the stretch, camera at the origin along x with z up."""
+    return rel[..., 0] / np.sqrt((rel * rel).sum(-1) + stretch * rel[..., 2] ** 2)
+
+
+def test_fov_stretch_gives_an_elliptic_cone_inside_the_frustum():
+    camera = Camera(76.0, 47.0, depth=100.0)
+    s = fov_stretch(76.0, 47.0)
+    assert fov_stretch(76.0, None) == 0.0 and s > 0.0
+    cos_half = math.cos(math.radians(38.0))
+    rng = np.random.default_rng(0)
+    rel = rng.normal(size=(20000, 3)) + np.array([1.0, 0.0, 0.0])
+    counted = _elliptic_cos(rel, s) >= cos_half
+    seen = camera.in_fov(np.eye(3), np.zeros(3), rel)[0]
+    assert counted.sum() > 1000 and np.all(seen[counted])  # counted as in view => in the frustum
+    # It reaches the frustum's edge on both axes: half-angle 38 deg sideways, 23.5 deg up.
+    for angle, axis in ((37.9, 1), (38.1, 1), (23.4, 2), (23.6, 2)):
+        d = np.zeros(3)
+        d[0], d[axis] = 1.0, math.tan(math.radians(angle))
+        inside = angle < (38.0 if axis == 1 else 23.5)
+        assert (_elliptic_cos(d, s) >= cos_half) == inside, (angle, axis)
+        assert bool(camera.in_fov(np.eye(3), np.zeros(3), d[None])[0, 0]) == inside
+    # On the axis it scores as the circular cone does; above the frustum the circular cone
+    # still counts the point as in view.
+    assert _elliptic_cos(np.array([2.0, 0.0, 0.0]), s) == pytest.approx(1.0)
+    above = np.array([1.0, 0.0, math.tan(math.radians(30.0))])
+    assert _elliptic_cos(above, 0.0) > cos_half > _elliptic_cos(above, s)
