@@ -16,8 +16,11 @@ the candidates proposed for the reflected observation (:mod:`primer_il.inference
 in the planner: an expert's objective, or the student's selection score (use the weights it was
 trained with). ``prediction_margin=...`` (m) replaces the planner's extra inflation of the obstacles'
 boxes (:class:`experts.config.ExpertConfig`), the expert's or the student's selection's; ``0``
-plans on the tracks' predictions as they are. The reported ``cost`` keeps the default weights
-(:class:`primer_env.core.cost.CostWeights`), so figures stay comparable across planners. Seeds are
+plans on the tracks' predictions as they are. ``fov_y_deg=47`` measures the FOV term in the
+elliptic cone of the camera's frustum (unset: the planner's own, the circular cone), the expert's
+or the student's selection's (use what it was trained with). The reported ``cost`` keeps the
+default weights and the circular cone (:class:`primer_env.core.cost.CostWeights`), so figures stay
+comparable across planners. Seeds are
 ``seed .. seed+episodes-1`` (the default ``seed`` is the training runs' first held-out seed).
 ``scenario``, ``num_drones`` and ``num_obstacles`` set those env fields; any other env field is
 ``env.<field>=...``.
@@ -70,6 +73,7 @@ class EvaluateConfig:
     env: EnvSchema = field(default_factory=EnvSchema)
     weights: WeightOverrides = field(default_factory=WeightOverrides)
     prediction_margin: float | None = None  # the planner's obstacle inflation for prediction error (m)
+    fov_y_deg: float | None = None  # the FOV term's elliptic cone (None: the planner's own, circular)
     episodes: int = 20
     seed: int = 1_000_000_000
     torch_threads: int = 1
@@ -92,6 +96,7 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.mirror,
         cfg.prediction_margin,
         cfg.refine,
+        cfg.fov_y_deg,
     )
 
 
@@ -109,6 +114,7 @@ def build_planner(
     mirror: bool | None = None,
     prediction_margin: float | None = None,
     refine: bool | None = None,
+    fov_y_deg: float | None = None,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing`` and
     ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`,
@@ -117,9 +123,9 @@ def build_planner(
     :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
     ``configs/expert/`` with ``num_trajs`` solutions per replan, default 1). The student proposes
     its checkpoint's K candidates (twice that with the mirror): ``num_trajs``, if given, must be
-    that K. ``weights`` replaces some of the cost weights and ``prediction_margin`` the obstacles'
-    extra inflation (:class:`~experts.config.ExpertConfig`): the expert's, or those of the student's
-    selection."""
+    that K. ``weights`` replaces some of the cost weights, ``prediction_margin`` the obstacles'
+    extra inflation and ``fov_y_deg`` (if given) the FOV term's cone
+    (:class:`~experts.config.ExpertConfig`): the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     weights = weights or {}
@@ -131,10 +137,12 @@ def build_planner(
         mirror = MIRROR if mirror is None else mirror
         refine = REFINE if refine is None else refine
         selection = None
-        if weights or prediction_margin is not None:
+        if weights or prediction_margin is not None or fov_y_deg is not None:
             settings = {"weights": dataclasses.replace(CostWeights(), **weights)}
             if prediction_margin is not None:
                 settings["prediction_margin"] = prediction_margin
+            if fov_y_deg is not None:
+                settings["fov_y_deg"] = fov_y_deg
             selection = ExpertConfig(**settings)
         policy = load_policy(checkpoint)
         k = policy.config.num_candidates
@@ -158,7 +166,7 @@ def build_planner(
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 
-    return ExpertPlanner(Expert(expert_config(name, num_trajs, weights, prediction_margin)))
+    return ExpertPlanner(Expert(expert_config(name, num_trajs, weights, prediction_margin, fov_y_deg)))
 
 
 def expert_config(
@@ -166,16 +174,19 @@ def expert_config(
     num_trajs: int | None = None,
     weights: dict[str, float] | None = None,
     prediction_margin: float | None = None,
+    fov_y_deg: float | None = None,
 ) -> ExpertConfig:
     """The expert ``parm`` or ``parm_star`` as :func:`build_planner` flies it: its file in
     ``configs/expert/``, ``num_trajs`` solutions per replan (default 1), ``weights`` and
-    ``prediction_margin`` replacing the file's."""
+    ``prediction_margin`` and ``fov_y_deg`` (where given) replacing the file's."""
     if name not in ("parm", "parm_star"):
         raise ValueError(f"expert must be 'parm' or 'parm_star', got {name!r}")
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
     data["weights"] = {**data.get("weights", {}), **(weights or {})}
     if prediction_margin is not None:
         data["prediction_margin"] = prediction_margin
+    if fov_y_deg is not None:
+        data["fov_y_deg"] = fov_y_deg
     trajs = 1 if num_trajs is None else num_trajs
     return ExpertConfig.from_dict({**data, "num_trajs": trajs})
 

@@ -106,6 +106,18 @@ def test_the_mirror_option_reaches_the_network_from_evaluate():
     assert make_planner(EvaluateConfig(mirror=False)).network.mirror is False
 
 
+def test_the_elliptic_fov_term_reaches_the_selection_and_the_experts():
+    assert make_planner(EvaluateConfig()).selection_config is None  # the selection's default: circular
+    student = make_planner(EvaluateConfig(fov_y_deg=47.0))
+    assert student.selection_config.fov_y_deg == 47.0
+    assert student.selection_config.prediction_margin == ExpertConfig().prediction_margin
+    expert = make_planner(EvaluateConfig(planner="parm_star", fov_y_deg=47.0))
+    assert expert.expert.cfg.fov_y_deg == 47.0
+    assert make_planner(EvaluateConfig(planner="parm")).expert.cfg.fov_y_deg is None
+    with pytest.raises(ValueError, match="fov_y_deg"):
+        make_planner(EvaluateConfig(fov_y_deg=200.0))
+
+
 def test_a_prediction_margin_reaches_the_selection_and_the_experts():
     student = make_planner(EvaluateConfig(prediction_margin=0.0))
     assert student.selection_config.prediction_margin == 0.0
