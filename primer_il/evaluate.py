@@ -137,13 +137,9 @@ def build_planner(
         mirror = MIRROR if mirror is None else mirror
         refine = REFINE if refine is None else refine
         selection = None
-        if weights or prediction_margin is not None or fov_y_deg is not None:
-            settings = {"weights": dataclasses.replace(CostWeights(), **weights)}
-            if prediction_margin is not None:
-                settings["prediction_margin"] = prediction_margin
-            if fov_y_deg is not None:
-                settings["fov_y_deg"] = fov_y_deg
-            selection = ExpertConfig(**settings)
+        given = _given(prediction_margin=prediction_margin, fov_y_deg=fov_y_deg)
+        if weights or given:
+            selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights), **given)
         policy = load_policy(checkpoint)
         k = policy.config.num_candidates
         if num_trajs is not None and num_trajs != k:
@@ -183,12 +179,14 @@ def expert_config(
         raise ValueError(f"expert must be 'parm' or 'parm_star', got {name!r}")
     data = OmegaConf.to_container(OmegaConf.load(Path(CONFIG_DIR) / "expert" / f"{name}.yaml"))
     data["weights"] = {**data.get("weights", {}), **(weights or {})}
-    if prediction_margin is not None:
-        data["prediction_margin"] = prediction_margin
-    if fov_y_deg is not None:
-        data["fov_y_deg"] = fov_y_deg
+    data.update(_given(prediction_margin=prediction_margin, fov_y_deg=fov_y_deg))
     trajs = 1 if num_trajs is None else num_trajs
     return ExpertConfig.from_dict({**data, "num_trajs": trajs})
+
+
+def _given(**fields: float | None) -> dict[str, float]:
+    """The ``ExpertConfig`` fields that were given (``None``: keep the planner's own)."""
+    return {name: value for name, value in fields.items() if value is not None}
 
 
 #: Environment fields that are top-level settings here (``scenario=...``, not ``env.scenario=...``).
