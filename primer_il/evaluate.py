@@ -11,7 +11,8 @@ student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``sn
 its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third, ``mirror=false`` drops
 the candidates proposed for the reflected observation (:mod:`primer_il.inference`),
 ``refine=true`` adds a local search around the pick (:mod:`experts.refinement`, off by default),
-``keep_when_infeasible=false`` flies the best candidate even when it is not feasible.
+``keep_when_infeasible=false`` flies the best candidate even when it is not feasible (these are
+the student's; with an expert they are refused).
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
 in the planner: an expert's objective, or the student's selection score (use the weights it was
 trained with). ``prediction_margin=...`` (m) replaces the planner's extra inflation of the obstacles'
@@ -158,6 +159,22 @@ def build_planner(
             shrink=shrink,
             mirror=mirror,
             refine=refine,
+        )
+    # An expert has no candidates to repair: a selection option given with it would do nothing.
+    changed = {
+        "smoothing": smoothing is not None,
+        "mirror": mirror is not None,
+        "refine": refine is not None,
+        "keep_when_infeasible": not keep_when_infeasible,
+        "retime": not retime,
+        "snap_to_goal": not snap_to_goal,
+        "shrink": shrink,
+    }
+    given_to_expert = [k for k, v in changed.items() if v]
+    if given_to_expert:
+        raise ValueError(
+            f"{', '.join(given_to_expert)} set for planner {name}: these are options of the student's "
+            "selection (planner=primer); leave them unset for an expert"
         )
     from experts.expert import Expert
     from experts.planner import ExpertPlanner

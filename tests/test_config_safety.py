@@ -39,6 +39,8 @@ from primer_il.policy import PolicyConfig
         (["env.scenario=position_exchange"], "env.scenario", "scenario=... at the top level"),
         (["env.num_drones=3", "env.num_obstacles=2"], "env.num_drones, env.num_obstacles", "top level"),
         (["num_trajs=3"], "num_trajs=3", "K=6"),
+        (["planner=parm_star", "refine=true"], "refine", "planner=primer"),
+        (["planner=parm", "retime=false", "mirror=false"], "mirror, retime", "planner=primer"),
         (["torch_threads=0"], "torch_threads", ">= 1"),
         (["seed=-1"], "seed", "[0, 2**32 - episodes]"),
     ],
