@@ -28,6 +28,7 @@ import argparse
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +37,9 @@ from experts.selection import evaluate, select_checked
 from primer_env.core.trajectory import duration_from_action
 from primer_env.observation import OBS_KEYS
 from primer_il.dataset import ShardStore
+
+if TYPE_CHECKING:
+    from primer_il.planner import StudentPlanner
 
 FloatArray = NDArray[np.float64]
 #: Share cut from each tail of the per-state differences before averaging them.
@@ -89,9 +93,8 @@ def load_states(run_dir: str | Path, count: int, seed: int = 0) -> tuple[list[di
     return states, data["expert_actions"][chosen, 0].astype(float)
 
 
-def regret(planner, states: list[dict], labels: FloatArray) -> Regret:
-    """``planner``'s (a :class:`~primer_il.planner.StudentPlanner`) picks on ``states`` against
-    ``labels``."""
+def regret(planner: StudentPlanner, states: list[dict], labels: FloatArray) -> Regret:
+    """``planner``'s picks on ``states`` against ``labels`` (one label ``(22,)`` per state)."""
     n = len(states)
     candidates = np.concatenate([planner.propose(states[i : i + BATCH]) for i in range(0, n, BATCH)])
     cost, duration = np.full(n, np.nan), np.full(n, np.nan)
