@@ -78,12 +78,7 @@ def load_states(run_dir: str | Path, count: int, seed: int = 0) -> tuple[list[di
     manifest = Path(run_dir) / "shards" / "manifest.json"
     if not manifest.is_file():
         raise ValueError(f"{str(run_dir)!r} is not a training run directory (no {manifest})")
-    store = ShardStore(manifest.parent)
-    shards = [store.read(entry) for entry in store.entries()]
-    if not shards:
-        raise ValueError(f"{str(run_dir)!r} has no shards yet")
-    keys = (*OBS_KEYS, "expert_actions", "expert_mask")
-    data = {k: np.concatenate([s[k] for s in shards]) for k in keys}
+    data = ShardStore(manifest.parent).load()  # every round, slot sets padded to the widest
     solved = np.flatnonzero(data["expert_mask"][:, 0] > 0.5)
     if not len(solved):
         raise ValueError(f"{str(run_dir)!r} holds no solved label")
