@@ -65,6 +65,13 @@ slower trajectory instead of the choice of a worse path. Five further repairs ar
   may cost more than a pick that lacked that room. It runs on each pick made: when no snapped
   candidate is feasible, on the snapped pick and then, unless that became feasible, on the
   originals' pick (twice the time).
+- ``clearance`` (m): a preference for room around the predicted obstacles. The pick is made first
+  with every obstacle box grown by ``clearance`` (as ``prediction_margin`` grows it), and flown if
+  it is feasible so; only when no candidate is does the ordinary pick follow. Unlike a larger
+  ``prediction_margin``, which makes a pick that lacks the room infeasible (the drone then keeps
+  its committed plan), this never leaves a drone with less than it had. The expert's solutions,
+  and a student that imitates them closely, lie on the inflated boxes, where a prediction that
+  misses by a few centimetres is a collision (docs/results/README.md, ``s27``).
 :func:`select_checked` also reports whether the pick is feasible (free of collision and within
 every limit, as scored), so that a planner can keep flying its committed plan instead, as the
 experts do when a solve fails.
@@ -292,18 +299,22 @@ class Choice(NamedTuple):
 class Repairs:
     """The optional repairs of a learned planner's candidates (see the module docstring): the
     jerk-smoothing weight (``0``: off), retiming to the limits, snapping the end points onto the
-    goal, shrinking the copies that T_MAX cannot slow down enough, and the local search around the
-    pick (``None``: off). The default is none of them, which is what an expert's solutions need."""
+    goal, shrinking the copies that T_MAX cannot slow down enough, the local search around the
+    pick (``None``: off), and the clearance preferred around the obstacles (m, ``0``: off). The
+    default is none of them, which is what an expert's solutions need."""
 
     smoothing: float = 0.0
     retime: bool = False
     snap_to_goal: bool = False
     shrink: bool = False
     refine: Refinement | None = None
+    clearance: float = 0.0
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.smoothing) and self.smoothing >= 0):
-            raise ValueError(f"smoothing must be a finite number >= 0, got {self.smoothing}")
+        for name in ("smoothing", "clearance"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value}")
         if self.refine is not None and not isinstance(self.refine, Refinement):
             raise ValueError(f"refine must be a Refinement or None, got {self.refine!r}")
 
@@ -327,6 +338,16 @@ def select_checked(
     if repairs.smoothing:
         actions = smoothed(obs, actions, repairs.smoothing, cfg.limits.j)
     scene = _scene(obs, cfg)
+    if repairs.clearance:
+        roomy = dataclasses.replace(cfg, prediction_margin=cfg.prediction_margin + repairs.clearance)
+        pick = _pick_repaired(scene, actions, roomy, repairs)
+        if pick.feasible:
+            return pick
+    return _pick_repaired(scene, actions, cfg, repairs)
+
+
+def _pick_repaired(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs) -> Choice:
+    """The pick among the snapped candidates if one is feasible, else among the originals."""
     if repairs.snap_to_goal:
         pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs)
         if pick.feasible:

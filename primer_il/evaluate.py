@@ -11,6 +11,10 @@ student's smoothing repair (:mod:`experts.smoothing`), ``retime=false`` and ``sn
 its other two (:mod:`experts.selection`) and ``shrink=true`` adds a third, ``mirror=false`` drops
 the candidates proposed for the reflected observation (:mod:`primer_il.inference`),
 ``refine=true`` adds a local search around the pick (:mod:`experts.refinement`, off by default),
+``clearance=0.1`` makes the pick keep 0.1 m of room from the predicted obstacles where a candidate
+can (:class:`experts.selection.Repairs`; default :data:`primer_il.planner.CLEARANCE`),
+``companions=[PATH,...]`` adds further students' candidates to the pool the selection picks from
+(default :data:`primer_il.planner.COMPANIONS`; ``companions=[]``: the one network),
 ``keep_when_infeasible=false`` flies the best candidate even when it is not feasible (these are
 the student's; with an expert they are refused).
 ``weights.<term>=...`` (``jerk``, ``yaw``, ``fov``, ``final``, ``time``) replaces that cost weight
@@ -30,7 +34,9 @@ comparable across planners. Seeds are
 from __future__ import annotations
 
 import dataclasses
+import os
 import sys
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,6 +73,8 @@ class EvaluateConfig:
     shrink: bool = False  # primer: fly copies that need more than T_MAX in T_MAX, shrunk
     mirror: bool | None = None  # primer: the reflected observation's candidates too (None: MIRROR)
     refine: bool | None = None  # primer: the local search around the pick (None: REFINE)
+    clearance: float | None = None  # primer: room preferred around the obstacles, m (None: CLEARANCE)
+    companions: list[str] | None = None  # primer: further students' checkpoints (None: COMPANIONS)
     num_trajs: int | None = None  # experts: solutions per replan (default 1); primer: its K only
     scenario: str = "single_trefoil"
     num_drones: int | None = None
@@ -98,6 +106,8 @@ def make_planner(cfg: EvaluateConfig) -> Planner:
         cfg.prediction_margin,
         cfg.refine,
         cfg.fov_y_deg,
+        cfg.clearance,
+        cfg.companions,
     )
 
 
@@ -116,27 +126,34 @@ def build_planner(
     prediction_margin: float | None = None,
     refine: bool | None = None,
     fov_y_deg: float | None = None,
+    clearance: float | None = None,
+    companions: Sequence[str | os.PathLike] | None = None,
 ) -> Planner:
     """``primer`` (the student in ``checkpoint``, default the shipped policy; ``smoothing`` and
     ``mirror`` default to :data:`primer_il.planner.SMOOTHING` and :data:`~primer_il.planner.MIRROR`,
-    ``refine`` to :data:`~primer_il.planner.REFINE`;
-    ``keep_when_infeasible``, ``retime``, ``snap_to_goal``, ``shrink``, ``mirror`` and ``refine`` as in
+    ``refine`` to :data:`~primer_il.planner.REFINE`, ``clearance`` to
+    :data:`~primer_il.planner.CLEARANCE`, ``companions`` (checkpoint paths) to
+    :data:`~primer_il.planner.COMPANIONS`; ``keep_when_infeasible``, ``retime``, ``snap_to_goal``,
+    ``shrink``, ``mirror``, ``refine``, ``clearance`` and ``companions`` as in
     :class:`~primer_il.planner.StudentPlanner`) or an expert (``parm`` / ``parm_star`` from
     ``configs/expert/`` with ``num_trajs`` solutions per replan, default 1). The student proposes
-    its checkpoint's K candidates (twice that with the mirror): ``num_trajs``, if given, must be
-    that K. ``weights`` replaces some of the cost weights, ``prediction_margin`` the obstacles'
-    extra inflation and ``fov_y_deg`` (if given) the FOV term's cone
+    its checkpoint's K candidates (twice that with the mirror), and each companion its own:
+    ``num_trajs``, if given, must be the checkpoint's K. ``weights`` replaces some of the cost
+    weights, ``prediction_margin`` the obstacles' extra inflation and ``fov_y_deg`` (if given)
+    the FOV term's cone
     (:class:`~experts.config.ExpertConfig`): the expert's, or those of the student's selection."""
     if name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {name!r}")
     weights = weights or {}
     if name == "primer":
         from primer_il.checkpoint import load_policy
-        from primer_il.planner import MIRROR, REFINE, SMOOTHING, StudentPlanner
+        from primer_il.planner import CLEARANCE, COMPANIONS, MIRROR, REFINE, SMOOTHING, StudentPlanner
 
         smoothing = SMOOTHING if smoothing is None else smoothing
         mirror = MIRROR if mirror is None else mirror
         refine = REFINE if refine is None else refine
+        clearance = CLEARANCE if clearance is None else clearance
+        companions = COMPANIONS if companions is None else companions
         selection = None
         given = _given(prediction_margin=prediction_margin, fov_y_deg=fov_y_deg)
         if weights or given:
@@ -159,12 +176,16 @@ def build_planner(
             shrink=shrink,
             mirror=mirror,
             refine=refine,
+            clearance=clearance,
+            companions=[load_policy(path) for path in companions],
         )
     # An expert has no candidates to repair: a selection option given with it would do nothing.
     changed = {
         "smoothing": smoothing is not None,
         "mirror": mirror is not None,
         "refine": refine is not None,
+        "clearance": clearance is not None,
+        "companions": companions is not None,
         "keep_when_infeasible": not keep_when_infeasible,
         "retime": not retime,
         "snap_to_goal": not snap_to_goal,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -33,6 +34,15 @@ MIRROR = True
 #: 1.78 / 2.68 / 3.01 ms per drone among 1 / 8 / 32 drones. With 32 trials per round it took
 #: 7.43 ms among 8 drones, over the 5 ms budget.
 REFINE = False
+#: Clearance (m) that the selection prefers around the predicted obstacles (``Repairs.clearance``:
+#: the pick with the obstacles' boxes grown by it when one is feasible so, else the ordinary
+#: pick). ``0``: off, as the shipped policy's benchmark rows were flown (docs/results/README.md,
+#: ``s27``, for what it was measured to do).
+CLEARANCE = 0.0
+#: Checkpoints of the networks whose candidates are proposed beside the main policy's
+#: (``StudentPlanner(companions=...)``) when none are given: none, as the benchmark rows were
+#: flown (docs/results/README.md, ``s27``, for what a companion was measured to do).
+COMPANIONS: tuple[str, ...] = ()
 
 
 class StudentPlanner:
@@ -63,6 +73,11 @@ class StudentPlanner:
     ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough.
     ``refine`` (:data:`REFINE`, off) searches around the pick for a trajectory that scores lower
     with the obstacles' boxes grown by 0.2 m and is as feasible (:mod:`experts.refinement`).
+    ``clearance`` (:data:`CLEARANCE`, m) makes the pick keep that much room from the predicted
+    obstacles where some candidate can (:class:`~experts.selection.Repairs`).
+    ``companions`` are further networks whose candidates are proposed beside ``policy``'s (each
+    with its mirrored ones), in one pool for the selection: students trained differently err
+    differently, and the selection keeps whichever candidate scores best.
     ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's answers to the
     reflected observation, reflected back (:mod:`primer_il.inference`). Measured
     with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
@@ -82,8 +97,11 @@ class StudentPlanner:
         shrink: bool = False,
         mirror: bool = MIRROR,
         refine: bool = REFINE,
+        clearance: float = CLEARANCE,
+        companions: Sequence[StudentPolicy] = (),
     ) -> None:
-        self.network = InferencePolicy(policy, precision, mirror)
+        self.networks = [InferencePolicy(p, precision, mirror) for p in (policy, *companions)]
+        self.network = self.networks[0]
         self.selection_config = selection_config
         self.repairs = Repairs(
             float(smoothing),
@@ -91,6 +109,7 @@ class StudentPlanner:
             bool(snap_to_goal),
             bool(shrink),
             Refinement() if refine else None,
+            float(clearance),
         )
         self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
@@ -102,8 +121,10 @@ class StudentPlanner:
 
     def propose(self, observations: list[dict]) -> np.ndarray:
         """Candidates ``(n, K, 22)`` (``2K`` with ``mirror``; float64, within [-1, 1]) for ``n``
-        observations."""
-        return self.network(observations)
+        observations; with ``companions``, each network's in turn along the second axis."""
+        if len(self.networks) == 1:
+            return self.network(observations)
+        return np.concatenate([net(observations) for net in self.networks], axis=1)
 
     def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray | None:
         """The action to fly from ``candidates``, or ``None`` to keep the committed plan."""

@@ -302,3 +302,34 @@ def _lowest_vertical_acceleration(obs: dict, action: np.ndarray) -> float:
 
     traj = Trajectory.from_action(action, scene_from_observation(obs).start, 0.0)
     return float(traj.sample(np.linspace(0.0, traj.duration * (1 - 1e-12), 2001)).a[:, 2].min())
+
+
+def test_a_clearance_prefers_room_around_the_obstacles_and_falls_back_without_it():
+    from primer_env.core.trajectory import action_from_duration
+
+    straight = np.zeros(22)  # to the goal in 2.5 s, 5 cm outside the box inflated by the margin
+    straight[0:15:3] = np.linspace(0.4, 2.0, 5) / POS_SCALE
+    straight[21] = action_from_duration(2.5)
+    wide = straight.copy()  # bowed 0.3 m away from the box, and slower (so it scores worse)
+    wide[1:15:3] = np.array([-0.1, -0.3, -0.3, -0.15, 0.0]) / POS_SCALE
+    wide[21] = action_from_duration(4.0)
+    obs = _obs_with_boxes([lambda t: [1.0, 0.55, 0.0]])  # inflated half size 0.5 m
+    both = np.stack([straight, wide])
+    scores = evaluate(obs, both, CFG)
+    assert np.all(scores.collision == 0) and scores.score[0] < scores.score[1]
+    assert np.array_equal(select_checked(obs, both, CFG).action, straight)
+
+    roomy = select_checked(obs, both, CFG, Repairs(clearance=0.1))
+    assert roomy.feasible and np.array_equal(roomy.action, wide)
+    # With no candidate clear of the grown box the ordinary pick is flown, still feasible.
+    alone = select_checked(obs, straight[None], CFG, Repairs(clearance=0.1))
+    assert alone.feasible and np.array_equal(alone.action, straight)
+    # prediction_margin makes the same room a requirement: without it the pick is infeasible.
+    strict = ExpertConfig(variant="parm_star", num_trajs=2, prediction_margin=0.1)
+    assert not select_checked(obs, straight[None], strict).feasible
+
+
+@pytest.mark.parametrize("value", [-0.1, float("nan"), float("inf")])
+def test_a_clearance_must_be_finite_and_not_negative(value):
+    with pytest.raises(ValueError, match="clearance must be a finite number >= 0"):
+        Repairs(clearance=value)

@@ -91,6 +91,8 @@ def test_the_repairs_reach_the_planner_from_evaluate():
     assert off.repairs == Repairs(0.0, False, False)
     refined = make_planner(EvaluateConfig(refine=True, shrink=True))
     assert refined.repairs == Repairs(SMOOTHING, True, True, True, Refinement())
+    roomy = make_planner(EvaluateConfig(clearance=0.1))
+    assert roomy.repairs == Repairs(SMOOTHING, True, True, clearance=0.1)
 
 
 def test_weight_overrides_reach_the_selection_and_the_experts():
@@ -125,3 +127,25 @@ def test_a_prediction_margin_reaches_the_selection_and_the_experts():
     expert = make_planner(EvaluateConfig(planner="parm_star", prediction_margin=0.3))
     assert expert.expert.cfg.prediction_margin == 0.3
     assert expert.expert.cfg.margin == 0.15  # the yaml's, untouched
+
+
+def test_companions_add_their_candidates_after_the_main_networks(scene, policy, tmp_path):
+    from primer_il import checkpoint
+
+    obs, _, _ = scene
+    torch.manual_seed(1)
+    other = StudentPolicy().eval()
+    alone = StudentPlanner(policy, CFG).propose([obs["drone_0"]])
+    with_other = StudentPlanner(policy, CFG, companions=[other])
+    both = with_other.propose([obs["drone_0"]])
+    k = alone.shape[1]  # K and the K mirrored ones
+    assert both.shape == (1, 2 * k, 22)
+    np.testing.assert_array_equal(both[:, :k], alone)
+    np.testing.assert_array_equal(both[:, k:], StudentPlanner(other, CFG).propose([obs["drone_0"]]))
+    path = tmp_path / "other.pt"
+    checkpoint.save(path, other)
+    loaded = make_planner(EvaluateConfig(companions=[str(path)]))
+    assert len(loaded.networks) == 2
+    assert len(make_planner(EvaluateConfig()).networks) == 1  # planner.COMPANIONS: none
+    with pytest.raises(FileNotFoundError, match=r"missing\.pt"):
+        make_planner(EvaluateConfig(companions=[str(tmp_path / "missing.pt")]))
