@@ -96,6 +96,13 @@ class DaggerConfig:
         refine: the selection's local search around the pick (:mod:`experts.refinement`) in the
             student's rollouts and validation flights. Off by default: the shipped policy was
             trained and picked without it (it was added afterwards, on top of that policy).
+        refit_epochs: after the last round, fit a fresh network (the run's initial weights and
+            input normalization) once on every round's data for this many passes and write it
+            to ``refit.pt`` beside ``policy.pt`` (0: none). DAgger trains one network and one
+            optimizer on and on, each round restarting the learning-rate schedule on the same
+            weights; over 24 rounds that made the candidates worse round by round, while a
+            network fitted afresh on the same 24 rounds' data, with 40 passes, scored better than
+            any round (docs/results/checks/s26/regret.txt).
     """
 
     rounds: int = 8
@@ -117,14 +124,17 @@ class DaggerConfig:
     eval_seed: int = 1_000_000_000
     shrink: bool = False
     refine: bool = False
+    refit_epochs: int = 0
 
     def __post_init__(self) -> None:
         for name in ("rounds", "episodes_per_round", "parallel_envs", "beta_rounds", "epochs", "batch_size"):
             val = getattr(self, name)
             if not isinstance(val, int) or isinstance(val, bool) or val < 1:
                 raise ValueError(f"dagger.{name} must be an integer >= 1, got {val!r}")
-        if not isinstance(self.eval_episodes, int) or self.eval_episodes < 0:
-            raise ValueError(f"dagger.eval_episodes must be an integer >= 0, got {self.eval_episodes!r}")
+        for name in ("eval_episodes", "refit_epochs"):
+            val = getattr(self, name)
+            if not isinstance(val, int) or isinstance(val, bool) or val < 0:
+                raise ValueError(f"dagger.{name} must be an integer >= 0, got {val!r}")
         for name in ("shrink", "refine"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"dagger.{name} must be true or false, got {getattr(self, name)!r}")
@@ -274,7 +284,8 @@ class DaggerRun:
         return self.finish()
 
     def finish(self) -> int:
-        """Write the final ``policy.pt``: the round that did best on the held-out evaluation.
+        """Write the final ``policy.pt`` (and, with ``dagger.refit_epochs``, ``refit.pt``:
+        :meth:`refit`): the round that did best on the held-out evaluation.
 
         DAgger's policies do not improve monotonically once beta reaches 0 (the data fill up with
         the student's own detours), so the final policy is chosen like any trained model: on the
@@ -287,7 +298,57 @@ class DaggerRun:
         checkpoint.save(self.out / "policy.pt", policy, round=chosen)
         self.state["final_round"] = chosen
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        self.refit()
         return chosen
+
+    def refit(self) -> Path | None:
+        """With ``dagger.refit_epochs``, ``refit.pt``: a fresh network fitted once on every
+        completed round's data (``None`` without the option).
+
+        The network starts from the run's initial weights (``seed``) and fixes its input
+        normalization on round 0's data, as the run did; it then takes ``refit_epochs`` passes
+        with the run's loss, batch, schedule and augmentation, its batches drawn from the
+        generator ``default_rng(seed)``. When there are validation episodes, it flies them like
+        a round. Its record (rounds, epochs, losses, validation, checksum) is ``state.json``'s
+        ``"refit"``; a finished fit of the same rounds and epochs is verified and kept, so a run
+        killed during the fit does it again on resume, and one resumed after it does not.
+        """
+        d = self.s.dagger
+        if not d.refit_epochs:
+            return None
+        path = self.out / "refit.pt"
+        done = self.state.get("refit")
+        if (
+            done
+            and (done["rounds"], done["epochs"]) == (self.completed_rounds, d.refit_epochs)
+            and path.exists()
+        ):
+            checkpoint.verify(path, done["checkpoint_sha256"])
+            return path
+        first = labeled_tensors(self.store.read(next(e for e in self.store.entries() if e["round"] == 0)))
+        data = labeled_tensors(self.store.load())
+        torch.manual_seed(self.s.seed)
+        policy = StudentPolicy(self.s.policy)
+        slots = torch.cat([first["obstacles"], first["agents"]], dim=1)
+        masks = torch.cat([first["obstacles_mask"], first["agents_mask"]], dim=1)
+        policy.fit_normalization(first["own"], slots, masks)
+        optimizer = torch.optim.Adam(policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+        rng = np.random.default_rng(self.s.seed)
+        losses = fit(
+            policy, optimizer, data, d.refit_epochs, d.batch_size, d.alpha, rng, None, d.mirror_prob, d.lr_at,
+            d.pos_weight,
+        )  # fmt: skip
+        summary: dict[str, float] = {}
+        if d.eval_episodes:
+            planner = StudentPlanner(policy, self.s.expert, shrink=d.shrink, refine=d.refine)
+            summary = summarize(fly(planner, dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
+        digest = checkpoint.save(path, policy, round=self.completed_rounds - 1, refit_epochs=d.refit_epochs)
+        self.state["refit"] = {"rounds": self.completed_rounds, "epochs": d.refit_epochs,
+                               "samples": len(data["own"]), **losses,
+                               **{f"eval_{k}": v for k, v in summary.items()},
+                               "checkpoint_sha256": digest}  # fmt: skip
+        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        return path
 
     def _student(self) -> StudentPlanner:
         """The student as it flies in this run's rollouts and validation."""

@@ -8,8 +8,9 @@
 Outputs go to ``runs/<date>/<time>/``: ``.hydra/`` (the composed config and overrides),
 ``tb/`` (TensorBoard events: ``tensorboard --logdir runs``), ``shards/`` (the dataset),
 ``checkpoints/``, ``state.json`` (progress and each round's numbers), ``curves.png``, the final
-``policy.pt`` and ``train.log`` (each round's summary line, time-stamped, as printed; the console
-also shows the progress bars). A bad key or value stops the run at start with one line naming it.
+``policy.pt`` (with ``dagger.refit_epochs``, also ``refit.pt``: ``DaggerRun.refit``) and
+``train.log`` (each round's summary line, time-stamped, as printed; the console also shows the
+progress bars). A bad key or value stops the run at start with one line naming it.
 """
 
 from __future__ import annotations
@@ -80,11 +81,21 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
         batches.close()
         rounds.close()
         _say(f"final policy: round {chosen} (best held-out evaluation)")
+        if "refit" in run.state:
+            _say(_refit_line(run.state["refit"]))
     finally:
         executor.close()
     plot_curves(Path(out_dir) / "tb", Path(out_dir) / "curves.png")
     _say(f"policy: {Path(out_dir) / 'policy.pt'}")
     return run.state
+
+
+def _refit_line(r: dict) -> str:
+    line = f"refit: a fresh network on rounds 0..{r['rounds'] - 1}, {r['samples']} samples"
+    line += f", {r['epochs']} epochs, loss {r['loss']:.4g}"
+    if "eval_success" in r:
+        line += f" | eval: success {100 * r['eval_success']:.0f} %, cost {r['eval_cost']:.1f}"
+    return line + " -> refit.pt"
 
 
 def _round_line(h: dict) -> str:

@@ -17,3 +17,4 @@ eval_episodes: 50       # held-out validation episodes per round (about 5 s each
 eval_seed: 1000000000   # held-out seeds start here
 shrink: false           # the selection's shrink repair in the student's rollouts and validation
 refine: false           # the selection's local search in them (the shipped policy was trained without it)
+refit_epochs: 0         # > 0: also fit a fresh network on all rounds' data, that many passes -> refit.pt

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from primer_il.benchmark import figures, report, video
 from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, settings
 from primer_il.benchmark.episodes import EpisodeLog, check_flown_with, flown_with
-from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs
+from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs, student_options
 from primer_il.overrides import ConfigError, compose_checked
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -76,7 +76,7 @@ def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
 
         cell = s.cells[-1]  # the largest environment of the suite
         fields = {k: v for k, v in cell.items() if k != "label"}
-        planner = build_planner("primer", 6, s.checkpoint, s.precision)
+        planner = build_planner("primer", 6, s.checkpoint, s.precision, **student_options(s))
         video.record(planner, env_kwargs(s.env, **fields), s.seeds[0], out / "exchange.gif")
         written.append(str(out / "exchange.gif"))
     return written

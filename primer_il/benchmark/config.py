@@ -70,6 +70,10 @@ class BenchmarkConfig:
     Args:
         suite: the suite (a file of ``configs/benchmark/suite/``).
         checkpoint: the student (default: the shipped policy).
+        companions: further students whose candidates join the student's pool (checkpoint
+            paths; default :data:`primer_il.planner.COMPANIONS`).
+        clearance: the room (m) the student's pick keeps from the predicted obstacles where a
+            candidate can (default :data:`primer_il.planner.CLEARANCE`).
         precision: the student's MLP precision, ``int8`` (the default) or ``fp32``.
         quick: fewer seeds and smaller settings (the suite's ``quick:`` block).
         seeds: episodes per cell (default: the suite file's ``seeds``, else 20; not with
@@ -83,6 +87,8 @@ class BenchmarkConfig:
 
     suite: SuiteSchema = field(default_factory=SuiteSchema)
     checkpoint: str | None = None
+    companions: list[str] | None = None
+    clearance: float | None = None
     precision: str = DEFAULT_PRECISION
     quick: bool = False
     seeds: int | None = None
@@ -103,6 +109,8 @@ class SuiteSettings:
     seeds: list[int]
     seed: int
     checkpoint: str | None
+    companions: tuple[str, ...] | None
+    clearance: float | None
     precision: str
     observations: int
     expert_trajs: list[int]
@@ -164,6 +172,13 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         raise ValueError(
             f"checkpoint {data['checkpoint']!r} does not exist (give checkpoint=PATH to a .pt file)"
         )
+    companions = None if data["companions"] is None else tuple(str(c) for c in data["companions"])
+    for path in companions or ():
+        if not Path(path).is_file():
+            raise ValueError(f"companions: {path!r} does not exist (give companions=[PATH,...] of .pt files)")
+    clearance = data["clearance"]
+    if clearance is not None and not (isinstance(clearance, int | float) and 0 <= clearance < float("inf")):
+        raise ValueError(f"clearance must be a finite number >= 0, got {clearance!r}")
     publish = not quick if data["publish"] is None else data["publish"]
     if not isinstance(publish, bool):
         raise ValueError(f"publish must be true or false, got {publish!r}")
@@ -190,6 +205,8 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         seeds=list(range(seed, seed + seeds)),
         seed=seed,
         checkpoint=data["checkpoint"],
+        companions=companions,
+        clearance=None if clearance is None else float(clearance),
         precision=data["precision"],
         observations=_positive_ints("observations", [suite["observations"]])[0],
         expert_trajs=_positive_ints("expert_trajs", suite["expert_trajs"]),

@@ -37,15 +37,18 @@ def flown_with(s: SuiteSettings) -> dict[str, Any]:
     from primer_il.checkpoint import PRETRAINED
     from primer_il.evaluate import expert_config
 
+    def digest(path: Path) -> str | None:
+        return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+
     path = Path(s.checkpoint) if s.checkpoint else PRETRAINED
-    digest = hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
     suite = {f.name: getattr(s, f.name) for f in dataclasses.fields(s) if f.name not in _NOT_FLOWN}
     return {
         "suite": s.name,
         "env": s.env,
         "cells": s.cells,
         "checkpoint": s.checkpoint or "shipped",
-        "checkpoint_sha256": digest,
+        "checkpoint_sha256": digest(path),
+        "companions_sha256": [digest(Path(c)) for c in s.companions or ()],
         "precision": s.precision,
         "settings": json.loads(json.dumps(suite, default=dataclasses.asdict)),
         "env_config": env_kwargs(s.env),  # every field, the defaults included

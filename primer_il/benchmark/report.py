@@ -96,6 +96,7 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
     payload = {
         "suite": s.name, "command": command, "quick": s.quick, "seeds": seeds,
         "checkpoint": s.checkpoint or "shipped policy (primer_il/pretrained/primer.pt)",
+        "companions": list(s.companions or ()), "clearance": s.clearance,
         "precision": s.precision, "machine": machine(),
         "columns": result.columns, "rows": result.rows, "notes": result.notes,
         "episodes": {k: [{kk: vv for kk, vv in e.items() if kk != "compute_times_ms"} for e in eps]
@@ -118,8 +119,8 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
         f"Command: `{command}`",
         "",
         f"{sample}; student: {payload['checkpoint']}, "
-        f"MLP precision {s.precision}, {_candidates()}; machine: {payload['machine']}, one thread "
-        "per planner.",
+        f"MLP precision {s.precision}, {_candidates()}{_options(s)}; machine: {payload['machine']}, "
+        "one thread per planner.",
         "",
         "## Ours",
         "",
@@ -167,6 +168,16 @@ def publish(out: Path, docs: Path) -> None:
     for path in out.iterdir():
         if path.suffix in {".json", ".csv", ".md", ".png", ".gif"}:
             shutil.copy2(path, docs / path.name)
+
+
+def _options(s: SuiteSettings) -> str:
+    """The student's options given to the suite (nothing when it flies the planner's defaults)."""
+    text = ""
+    if s.companions:
+        text += f", with the candidates of {', '.join(s.companions)} beside them"
+    if s.clearance is not None:
+        text += f", clearance {s.clearance:g} m"
+    return text
 
 
 def _candidates() -> str:

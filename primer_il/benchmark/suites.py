@@ -83,13 +83,19 @@ def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
     return dataclasses.asdict(EnvConfig(**{**base, **fields}))
 
 
+def student_options(s: SuiteSettings) -> dict[str, Any]:
+    """The student's options that the suite settings carry (``None``: the planner's defaults)."""
+    return {"companions": s.companions, "clearance": s.clearance}
+
+
 def fly_cell(
     log: EpisodeLog, key: str, spec: PlannerSpec, s: SuiteSettings, env_fields: dict, progress: Progress
 ) -> list[dict[str, Any]]:
     """The episodes of one (environment, planner) cell, flying only those not in ``log``."""
     todo = [seed for seed in s.seeds if log.get(key, seed) is None]
     if todo:
-        planner = build_planner(spec.name, spec.trajs, s.checkpoint, s.precision)
+        options = student_options(s) if spec.name == "primer" else {}
+        planner = build_planner(spec.name, spec.trajs, s.checkpoint, s.precision, **options)
 
         statuses = getattr(planner, "solve_statuses", None)  # an expert's IPOPT runs by status
 
@@ -300,7 +306,7 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     alike and the ratio holds; timed one after the other, a drift between the phases moved it.
     The student is run once untimed before it is timed on each observation (see below)."""
     torch.set_num_threads(1)
-    student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision, **student_options(s))
     # Decision states of PRIMER-flown episodes of the suite's scenario.
     state_seeds: list[int] = []
     observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student, state_seeds)
@@ -359,7 +365,7 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
     submitted plan. A collision does not end the episode here: it would cut the timing short to
     the crowded first seconds (the 8-drone exchange of seed 3,000,000,000 hits an obstacle at
     3.3 s), and the figure would depend on when it happened."""
-    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision)
+    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision, **student_options(s))
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
               "radius": _radius(s, n), "max_time": s.swarm_time,
               "terminate_on_collision": False}  # fmt: skip

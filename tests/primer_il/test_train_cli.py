@@ -2,17 +2,21 @@
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
+import torch
+from omegaconf import OmegaConf
 from training_runs import TINY, assert_same_run, manifest, train_cli
 
 from primer_il.checkpoint import load_policy
 from primer_il.curves import read_scalars
-from primer_il.dagger import final_round
+from primer_il.dagger import DaggerConfig, final_round
 
 
 def test_a_tiny_run_writes_everything(tiny_run):
@@ -75,6 +79,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("dagger.lr_min=0.1", "dagger.lr_min"),
         ("dagger.shrink=maybe", "dagger.shrink"),
         ("dagger.refine=maybe", "dagger.refine"),
+        ("dagger.refit_epochs=-1", "dagger.refit_epochs"),
         ("mix=nope", "mix"),
         ("mix.variants=[{scenario: nope}]", "mix.variants[0]"),
     ],
@@ -164,3 +169,46 @@ def test_dagger_shrink_and_refine_reach_the_students_rollouts_and_validation(tmp
         repairs = run._student().repairs
         assert repairs.shrink is flag
         assert repairs.refine == (Refinement() if flag else None)
+
+
+def test_a_refit_fits_a_fresh_network_on_every_round_once(tiny_run, tmp_path):
+    from primer_il import checkpoint
+    from primer_il.dataset import ShardStore
+    from primer_il.policy import PolicyConfig, StudentPolicy
+    from primer_il.trainer import fit, labeled_tensors
+
+    run = tmp_path / "run"
+    shutil.copytree(tiny_run[0], run)
+    args = (*TINY, "dagger.refit_epochs=2", f"hydra.run.dir={run}")
+    proc = train_cli(*args, timeout=300)  # resumes the finished run: no round is flown again
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    state = json.loads((run / "state.json").read_text())
+    record = state["refit"]
+    assert (record["rounds"], record["epochs"]) == (2, 2) and record["eval_episodes"] == 1.0
+    checkpoint.verify(run / "refit.pt", record["checkpoint_sha256"])
+    assert "refit: a fresh network on rounds 0..1" in (run / "train.log").read_text()
+    refit = load_policy(run / "refit.pt")
+
+    # What the docstring promises, computed here: the run's initial weights, round 0's input
+    # normalization, every round's data, default_rng(seed) for the batches.
+    config = OmegaConf.load(run / ".hydra" / "config.yaml")
+    d = DaggerConfig(**OmegaConf.to_container(config.dagger))
+    store = ShardStore(run / "shards")
+    first = labeled_tensors(store.read(store.entries()[0]))
+    torch.manual_seed(config.seed)
+    fresh = StudentPolicy(PolicyConfig(**config.policy))
+    fresh.fit_normalization(first["own"], torch.cat([first["obstacles"], first["agents"]], dim=1),
+                            torch.cat([first["obstacles_mask"], first["agents_mask"]], dim=1))  # fmt: skip
+    optimizer = torch.optim.Adam(fresh.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+    fit(fresh, optimizer, labeled_tensors(store.load()), 2, d.batch_size, d.alpha,
+        np.random.default_rng(config.seed), None, d.mirror_prob, d.lr_at, d.pos_weight)  # fmt: skip
+    for ours, theirs in zip(refit.parameters(), fresh.parameters(), strict=True):
+        torch.testing.assert_close(ours, theirs)
+    trained = load_policy(run / "policy.pt")  # DAgger's own network is another one
+    assert any(not torch.equal(a, b) for a, b in zip(refit.parameters(), trained.parameters(), strict=True))
+
+    # Resumed again, the finished fit is verified and kept, not done twice.
+    before = (run / "refit.pt").read_bytes()
+    assert train_cli(*args, timeout=300).returncode == 0
+    assert (run / "refit.pt").read_bytes() == before
+    assert json.loads((run / "state.json").read_text())["refit"] == record

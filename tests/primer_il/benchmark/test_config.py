@@ -50,3 +50,21 @@ def test_the_suite_file_sets_a_full_runs_seeds_and_the_command_overrides_it():
 def test_a_missing_checkpoint_is_refused_before_anything_flies(tmp_path):
     with pytest.raises(ValueError, match=r"checkpoint .*typo\.pt.* does not exist"):
         settings(_data(checkpoint=str(tmp_path / "typo.pt")))
+
+
+def test_the_students_options_are_checked_before_anything_flies_and_recorded(tmp_path):
+    from primer_il.benchmark.episodes import flown_with
+    from primer_il.checkpoint import PRETRAINED
+
+    with pytest.raises(ValueError, match=r"companions: .*typo\.pt.* does not exist"):
+        settings(_data(companions=[str(tmp_path / "typo.pt")]))
+    for bad in (-0.1, float("inf")):
+        with pytest.raises(ValueError, match="clearance must be a finite number >= 0"):
+            settings(_data(clearance=bad))
+    plain = settings(_data())
+    assert plain.companions is None and plain.clearance is None  # the planner's defaults
+    given = settings(_data(companions=[str(PRETRAINED)], clearance=0.1))
+    assert given.companions == (str(PRETRAINED),) and given.clearance == 0.1
+    record = flown_with(given)
+    assert record["settings"]["companions"] == [str(PRETRAINED)] and record["settings"]["clearance"] == 0.1
+    assert record["companions_sha256"] == [record["checkpoint_sha256"]]  # the same file, hashed
