@@ -17,6 +17,9 @@ from primer_il.policy import PolicyConfig, StudentPolicy
 #: precision); ``pretrained/primer.json`` records where it came from. Loaded when no checkpoint
 #: is given to ``primer_il.evaluate`` or ``primer_il.benchmark``.
 PRETRAINED = Path(__file__).resolve().parent / "pretrained" / "primer.pt"
+#: The second shipped network, whose candidates the shipped planner proposes beside the policy's
+#: (:data:`primer_il.planner.COMPANIONS`); ``pretrained/companion.json`` records its origin.
+PRETRAINED_COMPANION = PRETRAINED.with_name("companion.pt")
 
 
 class CorruptCheckpointError(RuntimeError):
@@ -68,10 +71,11 @@ def load(path: str | os.PathLike) -> dict[str, Any]:
         raise ValueError(f"checkpoint {str(path)!r} cannot be read: {type(exc).__name__}: {exc}") from None
 
 
-def save_half(path: str | os.PathLike, policy: StudentPolicy) -> None:
-    """Write only the policy, its float weights in half precision (for shipping; 7 MB for K = 6)."""
+def save_half(path: str | os.PathLike, policy: StudentPolicy, half: bool = True) -> None:
+    """Write only the policy, its float weights in half precision (for shipping; 7 MB for K = 6),
+    or as they are with ``half=False`` (14 MB)."""
     buf = io.BytesIO()
-    state = {k: v.half() if v.is_floating_point() else v for k, v in policy.state_dict().items()}
+    state = {k: v.half() if half and v.is_floating_point() else v for k, v in policy.state_dict().items()}
     torch.save({"policy_config": dataclasses.asdict(policy.config), "state_dict": state}, buf)
     atomic_write_bytes(Path(path), buf.getvalue())
 
@@ -91,27 +95,42 @@ def load_policy(path: str | os.PathLike | None = None) -> StudentPolicy:
     return policy.eval()
 
 
-def ship(policy_path: str | os.PathLike, note: str = "") -> Path:
-    """Replace the shipped policy with ``policy_path`` (half precision) and record its origin."""
+def ship(
+    policy_path: str | os.PathLike, note: str = "", target: Path = PRETRAINED, half: bool = True
+) -> Path:
+    """Replace the shipped policy (or, with ``target=PRETRAINED_COMPANION``, the shipped
+    companion) with ``policy_path``, in half precision unless ``half=False``, and record its
+    origin beside it. Half precision changes the flights (the student's closed loop turns on small
+    differences): ship the weights that were measured."""
     import json
     import time
 
+    if target not in (PRETRAINED, PRETRAINED_COMPANION):
+        raise ValueError(f"target must be PRETRAINED or PRETRAINED_COMPANION, got {str(target)!r}")
     policy = load_policy(policy_path)
-    save_half(PRETRAINED, policy)
+    save_half(target, policy, half)
     info = {
         "source": str(policy_path),
+        "precision": "float16" if half else "float32",
         "shipped": time.strftime("%Y-%m-%d %H:%M:%S"),
-        "sha256": sha256(PRETRAINED.read_bytes()),
+        "sha256": sha256(target.read_bytes()),
         "policy_config": dataclasses.asdict(policy.config),
         "note": note,
     }
-    atomic_write_bytes(PRETRAINED.with_suffix(".json"), (json.dumps(info, indent=1) + "\n").encode())
-    return PRETRAINED
+    atomic_write_bytes(target.with_suffix(".json"), (json.dumps(info, indent=1) + "\n").encode())
+    return target
 
 
-if __name__ == "__main__":  # python -m primer_il.checkpoint RUN_DIR/policy.pt ["note"]
+if __name__ == "__main__":  # python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt ["note"]
     import sys
 
-    if len(sys.argv) not in (2, 3) or sys.argv[1] in ("-h", "--help"):
-        sys.exit("usage: python -m primer_il.checkpoint POLICY.pt [NOTE]  (ships it as the default policy)")
-    print(f"shipped {ship(sys.argv[1], sys.argv[2] if len(sys.argv) == 3 else '')}")
+    flags = [a for a in sys.argv[1:] if a in ("--companion", "--fp32")]
+    args = [a for a in sys.argv[1:] if a not in flags]
+    if len(args) not in (1, 2) or args[0] in ("-h", "--help"):
+        sys.exit(
+            "usage: python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt [NOTE]  (ships it "
+            "as the default policy, or with --companion as the shipped planner's companion; in half "
+            "precision unless --fp32)"
+        )
+    target = PRETRAINED_COMPANION if "--companion" in flags else PRETRAINED
+    print(f"shipped {ship(args[0], args[1] if len(args) == 2 else '', target, '--fp32' not in flags)}")

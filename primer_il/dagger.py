@@ -340,8 +340,9 @@ class DaggerRun:
         )  # fmt: skip
         summary: dict[str, float] = {}
         if d.eval_episodes:
-            planner = StudentPlanner(policy, self.s.expert, shrink=d.shrink, refine=d.refine)
-            summary = summarize(fly(planner, dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
+            summary = summarize(
+                fly(self._student(policy), dataclasses.asdict(self.s.eval_env), d.eval_seeds())
+            )
         digest = checkpoint.save(path, policy, round=self.completed_rounds - 1, refit_epochs=d.refit_epochs)
         self.state["refit"] = {"rounds": self.completed_rounds, "epochs": d.refit_epochs,
                                "samples": len(data["own"]), **losses,
@@ -350,10 +351,12 @@ class DaggerRun:
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
         return path
 
-    def _student(self) -> StudentPlanner:
-        """The student as it flies in this run's rollouts and validation."""
+    def _student(self, policy: StudentPolicy | None = None) -> StudentPlanner:
+        """The student as it flies in this run's rollouts and validation: alone (no companions)
+        and with the plain selection (no clearance), as the shipped networks were trained."""
+        d = self.s.dagger
         return StudentPlanner(
-            self.policy, self.s.expert, shrink=self.s.dagger.shrink, refine=self.s.dagger.refine
+            policy or self.policy, self.s.expert, shrink=d.shrink, refine=d.refine, clearance=0.0
         )
 
     def run_round(

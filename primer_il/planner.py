@@ -11,6 +11,7 @@ import numpy as np
 from experts.config import ExpertConfig
 from experts.refinement import Refinement
 from experts.selection import Repairs, select_checked
+from primer_il.checkpoint import PRETRAINED_COMPANION
 from primer_il.inference import DEFAULT_PRECISION, InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
 
@@ -36,13 +37,20 @@ MIRROR = True
 REFINE = False
 #: Clearance (m) that the selection prefers around the predicted obstacles (``Repairs.clearance``:
 #: the pick with the obstacles' boxes grown by it when one is feasible so, else the ordinary
-#: pick). ``0``: off, as the shipped policy's benchmark rows were flown (docs/results/README.md,
-#: ``s27``, for what it was measured to do).
-CLEARANCE = 0.0
-#: Checkpoints of the networks whose candidates are proposed beside the main policy's
-#: (``StudentPlanner(companions=...)``) when none are given: none, as the benchmark rows were
-#: flown (docs/results/README.md, ``s27``, for what a companion was measured to do).
-COMPANIONS: tuple[str, ...] = ()
+#: pick). Part of the shipped planner since ``s27``, with :data:`COMPANIONS`. Alone, on the shipped
+#: policy and on fresh sets under a rule written first (docs/results/checks/s27), it did not make
+#: the planner measurably safer: 1,886 against 1,887 successes over 400 single trefoils and 600 +
+#: 900 exchanges, 0.06 s slower on the single trefoil. With the companion it is what the rule
+#: measured (the companion alone, clearance 0.1: 1,874 against 1,887).
+CLEARANCE = 0.1
+#: Checkpoints of the networks whose candidates the shipped planner proposes beside the policy's
+#: (``StudentPlanner(companions=...)``): :data:`primer_il.checkpoint.PRETRAINED_COMPANION`, a
+#: network fitted afresh on 24 DAgger rounds' data (``dagger.refit_epochs=40``). Measured with
+#: :data:`CLEARANCE` against the shipped policy alone, on fresh sets under a rule written first
+#: (docs/results/checks/s27/rule.txt): 1,880 against 1,876 successes over 400 single trefoils and
+#: 600 + 900 exchanges, the single trefoil's paired cost -1.24 +- 0.36 (0.30 s faster), the
+#: exchanges 0.06-0.08 s faster; about 0.4 ms more per replan (two forwards, twice the candidates).
+COMPANIONS: tuple[str, ...] = (str(PRETRAINED_COMPANION),)
 
 
 class StudentPlanner:

@@ -5,7 +5,8 @@
 The states are a fixed draw of ``count`` labelled samples from the DAgger shards of ``RUN_DIR``
 (each an observation and PARM*'s solutions). Each policy (by default the shipped one) proposes
 its candidates for every state, the student's selection picks one as it does in flight
-(:class:`~primer_il.planner.StudentPlanner`: its repairs and the mirror), and the pick and the
+(:class:`~primer_il.planner.StudentPlanner`: its repairs and the mirror; each policy alone, with
+no companion and no clearance, so that its own candidates are measured), and the pick and the
 label's best solution are scored by the selection's own scorer (:func:`experts.selection.evaluate`,
 the expert's cost on 25 samples) for the same state. Printed per policy: how many picks are
 infeasible where the label is feasible (the planner would keep its committed plan), and, where
@@ -157,7 +158,8 @@ def main(argv: list[str] | None = None) -> None:
         first = None
         for name in args.checkpoint or ["shipped"]:
             path = None if name == "shipped" else name
-            result = regret(build_planner("primer", checkpoint=path), states, labels)
+            planner = build_planner("primer", checkpoint=path, companions=[], clearance=0.0)
+            result = regret(planner, states, labels)
             print(summary_line(name, result, first), flush=True)
             first = first or (name, result)
     except (ValueError, FileNotFoundError) as exc:

@@ -329,6 +329,9 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
         progress(f"observation {i + 1}/{len(observations)}")
     nan = float("nan")  # a column that does not apply to the row
     mirrored = " + 6 mirrored" if student.network.mirror else ""
+    companions = len(student.networks) - 1
+    if companions:  # each companion proposes as many again
+        mirrored += f", and {companions} companion{'s' if companions > 1 else ''}'s as many"
     rows = [{"what": f"PRIMER (K = 6{mirrored}, {s.precision}), network + selection", "drones": 1,
              "median_ms": float(np.median(student_ms)), "ratio": 1.0,
              "network_selection_ms": float(np.median(student_ms)), "check_ms": nan}]  # fmt: skip

@@ -12,7 +12,7 @@ from experts.refinement import Refinement
 from experts.selection import Repairs, evaluate, select_checked
 from primer_env.core.cost import CostWeights
 from primer_il.evaluate import EvaluateConfig, WeightOverrides, make_planner
-from primer_il.planner import SMOOTHING, StudentPlanner
+from primer_il.planner import CLEARANCE, SMOOTHING, StudentPlanner
 from primer_il.policy import StudentPolicy
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=1)
@@ -86,10 +86,10 @@ def test_a_drone_already_inside_an_inflated_box_flies_the_way_out(scene, policy)
 
 
 def test_the_repairs_reach_the_planner_from_evaluate():
-    assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True)
-    off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0))
+    assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True, clearance=CLEARANCE)
+    off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0, clearance=0.0))
     assert off.repairs == Repairs(0.0, False, False)
-    refined = make_planner(EvaluateConfig(refine=True, shrink=True))
+    refined = make_planner(EvaluateConfig(refine=True, shrink=True, clearance=0.0))
     assert refined.repairs == Repairs(SMOOTHING, True, True, True, Refinement())
     roomy = make_planner(EvaluateConfig(clearance=0.1))
     assert roomy.repairs == Repairs(SMOOTHING, True, True, clearance=0.1)
@@ -146,6 +146,7 @@ def test_companions_add_their_candidates_after_the_main_networks(scene, policy, 
     checkpoint.save(path, other)
     loaded = make_planner(EvaluateConfig(companions=[str(path)]))
     assert len(loaded.networks) == 2
-    assert len(make_planner(EvaluateConfig()).networks) == 1  # planner.COMPANIONS: none
+    assert len(make_planner(EvaluateConfig()).networks) == 2  # planner.COMPANIONS: the shipped one
+    assert len(make_planner(EvaluateConfig(companions=[])).networks) == 1
     with pytest.raises(FileNotFoundError, match=r"missing\.pt"):
         make_planner(EvaluateConfig(companions=[str(tmp_path / "missing.pt")]))

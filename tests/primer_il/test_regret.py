@@ -10,7 +10,9 @@ from primer_il.regret import load_states, main, regret
 def test_a_selection_offered_the_label_never_picks_worse_than_it(tiny_run):
     run, _ = tiny_run
     states, labels = load_states(run, 40)
-    planner = build_planner("primer", smoothing=0.0, retime=False, snap_to_goal=False)
+    planner = build_planner(
+        "primer", smoothing=0.0, retime=False, snap_to_goal=False, companions=[], clearance=0.0
+    )
     network = planner.propose
     # The label appended to the network's candidates, in the order regret() draws the states.
     offered = iter(labels)
