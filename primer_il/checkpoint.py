@@ -96,15 +96,16 @@ def load_policy(path: str | os.PathLike | None = None) -> StudentPolicy:
 
 
 def ship(
-    policy_path: str | os.PathLike, note: str = "", target: Path = PRETRAINED, half: bool = True
+    policy_path: str | os.PathLike, note: str = "", target: Path | None = None, half: bool = True
 ) -> Path:
-    """Replace the shipped policy (or, with ``target=PRETRAINED_COMPANION``, the shipped
-    companion) with ``policy_path``, in half precision unless ``half=False``, and record its
-    origin beside it. Half precision changes the flights (the student's closed loop turns on small
-    differences): ship the weights that were measured."""
+    """Replace the shipped policy (``target`` :data:`PRETRAINED`, the default) or the shipped
+    companion (:data:`PRETRAINED_COMPANION`) with ``policy_path``, in half precision unless
+    ``half=False``, and record its origin beside it. Half precision changes the flights (the
+    student's closed loop turns on small differences): ship the weights that were measured."""
     import json
     import time
 
+    target = PRETRAINED if target is None else target
     if target not in (PRETRAINED, PRETRAINED_COMPANION):
         raise ValueError(f"target must be PRETRAINED or PRETRAINED_COMPANION, got {str(target)!r}")
     policy = load_policy(policy_path)
