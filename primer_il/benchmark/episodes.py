@@ -33,7 +33,7 @@ _NOT_FLOWN = ("seeds", "seed", "video", "quick", "publish")
 
 def flown_with(s: SuiteSettings) -> dict[str, Any]:
     """What the episodes of a run depend on besides their cell key and seed (JSON-ready)."""
-    from primer_il.benchmark.suites import env_kwargs
+    from primer_il.benchmark.suites import env_kwargs, student_options
     from primer_il.checkpoint import PRETRAINED
     from primer_il.evaluate import expert_config
 
@@ -41,6 +41,7 @@ def flown_with(s: SuiteSettings) -> dict[str, Any]:
         return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
 
     path = Path(s.checkpoint) if s.checkpoint else PRETRAINED
+    student = student_options(s)  # the companions and clearance flown, defaults resolved
     suite = {f.name: getattr(s, f.name) for f in dataclasses.fields(s) if f.name not in _NOT_FLOWN}
     return {
         "suite": s.name,
@@ -48,7 +49,10 @@ def flown_with(s: SuiteSettings) -> dict[str, Any]:
         "cells": s.cells,
         "checkpoint": s.checkpoint or "shipped",
         "checkpoint_sha256": digest(path),
-        "companions_sha256": [digest(Path(c)) for c in s.companions or ()],
+        # Named as given ("shipped": the planner's default), identified by their hashes.
+        "companions": "shipped" if s.companions is None else list(s.companions),
+        "companions_sha256": [digest(Path(c)) for c in student["companions"]],
+        "clearance": student["clearance"],
         "precision": s.precision,
         "settings": json.loads(json.dumps(suite, default=dataclasses.asdict)),
         "env_config": env_kwargs(s.env),  # every field, the defaults included

@@ -13,7 +13,9 @@ from typing import Any
 from primer_il import jsonfile
 from primer_il.benchmark.config import SuiteSettings
 from primer_il.benchmark.paper import PAPER_MULTI, PAPER_SINGLE, PAPER_SPEEDUP
-from primer_il.benchmark.suites import SuiteResult
+from primer_il.benchmark.suites import SuiteResult, student_options
+
+ROOT = Path(__file__).resolve().parents[2]
 
 #: Column headers of the Markdown tables.
 HEADERS = {
@@ -96,7 +98,7 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
     payload = {
         "suite": s.name, "command": command, "quick": s.quick, "seeds": seeds,
         "checkpoint": s.checkpoint or "shipped policy (primer_il/pretrained/primer.pt)",
-        "companions": list(s.companions or ()), "clearance": s.clearance,
+        **student_options(s),
         "precision": s.precision, "machine": machine(),
         "columns": result.columns, "rows": result.rows, "notes": result.notes,
         "episodes": {k: [{kk: vv for kk, vv in e.items() if kk != "compute_times_ms"} for e in eps]
@@ -171,13 +173,21 @@ def publish(out: Path, docs: Path) -> None:
 
 
 def _options(s: SuiteSettings) -> str:
-    """The student's options given to the suite (nothing when it flies the planner's defaults)."""
+    """The student's companions and clearance, as flown."""
+    options = student_options(s)
     text = ""
-    if s.companions:
-        text += f", with the candidates of {', '.join(s.companions)} beside them"
-    if s.clearance is not None:
-        text += f", clearance {s.clearance:g} m"
-    return text
+    if options["companions"]:
+        names = ", ".join(_short(c) for c in options["companions"])
+        text += f", with the candidates of {names} beside them (each with its mirrored ones)"
+    return text + f", clearance {options['clearance']:g} m"
+
+
+def _short(path: str) -> str:
+    """A path relative to the repository when it lies inside it (the shipped files do)."""
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return path
 
 
 def _candidates() -> str:

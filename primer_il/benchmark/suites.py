@@ -84,8 +84,15 @@ def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
 
 
 def student_options(s: SuiteSettings) -> dict[str, Any]:
-    """The student's options that the suite settings carry (``None``: the planner's defaults)."""
-    return {"companions": s.companions, "clearance": s.clearance}
+    """The student's companions (checkpoint paths) and clearance as the suite flies them: the
+    settings' where given, else the shipped planner's (:data:`primer_il.planner.COMPANIONS`,
+    :data:`~primer_il.planner.CLEARANCE`)."""
+    from primer_il.planner import CLEARANCE, COMPANIONS
+
+    return {
+        "companions": list(COMPANIONS if s.companions is None else s.companions),
+        "clearance": CLEARANCE if s.clearance is None else s.clearance,
+    }
 
 
 def fly_cell(

@@ -1,3 +1,4 @@
+import hashlib
 from pathlib import Path
 
 import pytest
@@ -68,3 +69,10 @@ def test_the_students_options_are_checked_before_anything_flies_and_recorded(tmp
     record = flown_with(given)
     assert record["settings"]["companions"] == [str(PRETRAINED)] and record["settings"]["clearance"] == 0.1
     assert record["companions_sha256"] == [record["checkpoint_sha256"]]  # the same file, hashed
+    # Left to the planner's defaults, what is recorded is what flies: the shipped companion.
+    from primer_il.checkpoint import PRETRAINED_COMPANION
+    from primer_il.planner import CLEARANCE
+
+    default = flown_with(plain)
+    assert default["companions"] == "shipped" and default["clearance"] == CLEARANCE
+    assert default["companions_sha256"] == [hashlib.sha256(PRETRAINED_COMPANION.read_bytes()).hexdigest()]
