@@ -26,7 +26,7 @@ parser.add_argument("seeds", type=int, nargs="+")
 parser.add_argument("--checkpoint")
 parser.add_argument("--ellipse", action="store_true")
 args = parser.parse_args()
-planner = build_planner("primer", checkpoint=args.checkpoint)
+planner = build_planner("primer", checkpoint=args.checkpoint, companions=[], clearance=0.0)
 if args.ellipse:
     planner.selection_config = ExpertConfig(fov_y_deg=47.0)
 env = primer_env.parallel_env(**env_kwargs(args.cell))

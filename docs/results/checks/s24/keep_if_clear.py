@@ -25,7 +25,7 @@ from primer_il.evaluate import build_planner
 
 cell, first, last, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 horizon = float(sys.argv[5]) if len(sys.argv) > 5 else 1.5
-student = build_planner("primer")
+student = build_planner("primer", companions=[], clearance=0.0)
 margin = ExpertConfig().margin
 counts = {"infeasible": 0, "flown instead": 0}
 

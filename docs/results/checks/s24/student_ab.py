@@ -19,7 +19,7 @@ cell, first, last, mode, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), 
 checkpoint = sys.argv[6] if len(sys.argv) > 6 else None
 if mode not in ("cone", "ellipse"):
     raise SystemExit(f"mode must be cone or ellipse, got {mode!r}")
-planner = build_planner("primer", checkpoint=checkpoint)
+planner = build_planner("primer", checkpoint=checkpoint, companions=[], clearance=0.0)
 if mode == "ellipse":
     planner.selection_config = ExpertConfig(fov_y_deg=47.0)
 res = fly_watched(planner, env_kwargs(cell), range(first, last))

@@ -36,7 +36,7 @@ class _Ensemble:
 
 
 cell, first, last, out, second_path = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), *sys.argv[4:6]
-planner = build_planner("primer")
+planner = build_planner("primer", companions=[], clearance=0.0)
 _Ensemble(planner, InferencePolicy(load_policy(second_path), DEFAULT_PRECISION, MIRROR))
 res = fly_watched(planner, env_kwargs(cell), range(first, last))
 with open(out, "w") as f:

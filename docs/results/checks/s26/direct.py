@@ -54,7 +54,7 @@ class _Direct:
 
 if __name__ == "__main__":
     cell, first, last, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
-    planner = build_planner("primer")
+    planner = build_planner("primer", companions=[], clearance=0.0)
     _Direct(planner)
     res = fly_watched(planner, env_kwargs(cell), range(first, last))
     with open(out, "w") as f:

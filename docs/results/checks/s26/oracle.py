@@ -39,7 +39,7 @@ class _WithExpert:
 
 if __name__ == "__main__":
     first, last, out = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-    planner = build_planner("primer")
+    planner = build_planner("primer", companions=[], clearance=0.0)
     _WithExpert(planner, Expert(expert_config("parm_star")))
     res = fly_watched(planner, env_kwargs("single"), range(first, last))
     with open(out, "w") as f:

@@ -88,7 +88,7 @@ class _Stops:
 if __name__ == "__main__":
     cell, first, last, out = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
     near = float(sys.argv[5]) if len(sys.argv) > 5 else np.inf
-    planner = build_planner("primer")
+    planner = build_planner("primer", companions=[], clearance=0.0)
     _Stops(planner, near)
     res = fly_watched(planner, env_kwargs(cell), range(first, last))
     with open(out, "w") as f:

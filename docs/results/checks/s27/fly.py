@@ -5,8 +5,9 @@
 CELL as in ../s24/watch.py (``single``: paper_single's trefoil; ``1`` / ``3``: paper_multi's
 exchanges, measured latency). CLEARANCE (m, 0: off) is the room the pick keeps from the predicted
 obstacles where a candidate can; MARGIN (m, default unset) is ``prediction_margin``, which every
-pick must keep. Everything else is the shipped planner's defaults. Writes every episode's metrics,
-with ``blind``, to OUT.json and prints one line.
+pick must keep. The checkpoint flies alone (no companion; the shipped planner has one since
+these flights), everything else as the planner's defaults. Writes every episode's metrics, with
+``blind``, to OUT.json and prints one line.
 """
 
 import json
@@ -21,7 +22,9 @@ cell, first, last, out, checkpoint = sys.argv[1], int(sys.argv[2]), int(sys.argv
 clearance = float(sys.argv[6])
 margin = float(sys.argv[7]) if len(sys.argv) > 7 else None
 checkpoint = None if checkpoint == "shipped" else checkpoint
-planner = build_planner("primer", checkpoint=checkpoint, clearance=clearance, prediction_margin=margin)
+planner = build_planner(
+    "primer", checkpoint=checkpoint, clearance=clearance, prediction_margin=margin, companions=[]
+)
 res = fly_watched(planner, env_kwargs(cell), range(first, last))
 with open(out, "w") as f:
     json.dump(res, f)

@@ -32,7 +32,7 @@ def measure(scene, actions, cfg, between=True):
 
 
 selection._measure = measure
-planner = build_planner("primer", companions=[] if companion == "none" else [companion])
+planner = build_planner("primer", companions=[] if companion == "none" else [companion], clearance=0.0)
 res = fly_watched(planner, env_kwargs(cell), range(first, last))
 with open(out, "w") as f:
     json.dump(res, f)

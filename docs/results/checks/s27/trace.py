@@ -25,7 +25,7 @@ from primer_il.evaluate import build_planner
 GROWN = (0.1, 0.2, 0.3)
 
 seed, checkpoint = int(sys.argv[1]), sys.argv[2]
-clearance = float(sys.argv[3]) if len(sys.argv) > 3 else None
+clearance = float(sys.argv[3]) if len(sys.argv) > 3 else 0.0
 companions = sys.argv[4:5]
 planner = build_planner(
     "primer",
