@@ -223,8 +223,7 @@ class DaggerRun:
         self.state_path = self.out / "state.json"
         torch.manual_seed(settings.seed)
         self.policy = StudentPolicy(settings.policy)
-        d = settings.dagger
-        self.optimizer = torch.optim.Adam(self.policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+        self.optimizer = self._optimizer(self.policy)
         self.state: dict[str, Any] = {"completed_rounds": 0, "step": 0, "history": []}
         if self.state_path.exists():
             self._resume()
@@ -329,20 +328,14 @@ class DaggerRun:
         data = labeled_tensors(self.store.load())
         torch.manual_seed(self.s.seed)
         policy = StudentPolicy(self.s.policy)
-        slots = torch.cat([first["obstacles"], first["agents"]], dim=1)
-        masks = torch.cat([first["obstacles_mask"], first["agents_mask"]], dim=1)
-        policy.fit_normalization(first["own"], slots, masks)
-        optimizer = torch.optim.Adam(policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+        _fit_normalization(policy, first)
+        optimizer = self._optimizer(policy)
         rng = np.random.default_rng(self.s.seed)
         losses = fit(
             policy, optimizer, data, d.refit_epochs, d.batch_size, d.alpha, rng, None, d.mirror_prob, d.lr_at,
             d.pos_weight,
         )  # fmt: skip
-        summary: dict[str, float] = {}
-        if d.eval_episodes:
-            summary = summarize(
-                fly(self._student(policy), dataclasses.asdict(self.s.eval_env), d.eval_seeds())
-            )
+        summary = self._validation(policy)
         digest = checkpoint.save(path, policy, round=self.completed_rounds - 1, refit_epochs=d.refit_epochs)
         self.state["refit"] = {"rounds": self.completed_rounds, "epochs": d.refit_epochs,
                                "samples": len(data["own"]), **losses,
@@ -350,6 +343,18 @@ class DaggerRun:
                                "checkpoint_sha256": digest}  # fmt: skip
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
         return path
+
+    def _optimizer(self, policy: StudentPolicy) -> torch.optim.Optimizer:
+        d = self.s.dagger
+        return torch.optim.Adam(policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
+
+    def _validation(self, policy: StudentPolicy | None = None) -> dict[str, float]:
+        """The summary of the validation episodes flown by ``policy`` (default: the run's own),
+        empty without any."""
+        d = self.s.dagger
+        if not d.eval_episodes:
+            return {}
+        return summarize(fly(self._student(policy), dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
 
     def _student(self, policy: StudentPolicy | None = None) -> StudentPlanner:
         """The student as it flies in this run's rollouts and validation: alone (no companions)
@@ -393,9 +398,7 @@ class DaggerRun:
         data = labeled_tensors(self.store.load())
         scalars["dagger/dataset_size"] = len(data["own"])
         if r == 0:  # input statistics from the expert's own flights, then fixed for the run
-            slots = torch.cat([data["obstacles"], data["agents"]], dim=1)
-            masks = torch.cat([data["obstacles_mask"], data["agents_mask"]], dim=1)
-            self.policy.fit_normalization(data["own"], slots, masks)
+            _fit_normalization(self.policy, data)
 
         def log_batch(values: dict[str, float]) -> None:
             self.state["step"] += 1
@@ -407,10 +410,8 @@ class DaggerRun:
             d.mirror_prob, d.lr_at, d.pos_weight,
         )  # fmt: skip
         trained = time.perf_counter()
-        summary: dict[str, float] = {}
+        summary = self._validation()
         if d.eval_episodes:
-            planner = self._student()
-            summary = summarize(fly(planner, dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
             for key, tag in (("success", "success_rate"), ("fov_rate", "fov_rate"),
                              ("travel_time", "travel_time"), ("compute_time_median_ms", "compute_time_ms"),
                              ("cost", "cost")):  # fmt: skip
@@ -433,6 +434,13 @@ class DaggerRun:
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
         for tag, value in scalars.items():
             log(tag, value, r)
+
+
+def _fit_normalization(policy: StudentPolicy, data: dict[str, torch.Tensor]) -> None:
+    """Fix ``policy``'s input statistics on ``data`` (labelled tensors): own state and slots."""
+    slots = torch.cat([data["obstacles"], data["agents"]], dim=1)
+    masks = torch.cat([data["obstacles_mask"], data["agents_mask"]], dim=1)
+    policy.fit_normalization(data["own"], slots, masks)
 
 
 def final_round(history: list[dict]) -> int:
