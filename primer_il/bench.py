@@ -1,6 +1,7 @@
 """Speed checks of the learning toolkit (printed, never asserted in tests).
 
-    python -m primer_il.bench latency  [--checkpoint PATH] [--samples 500] [--mirror both|on|off]
+    python -m primer_il.bench latency  [--checkpoint PATH] [--companion PATH ...] [--shipped]
+                                       [--clearance M] [--samples 500] [--mirror both|on|off]
     python -m primer_il.bench labeling [--workers 2] [--states 48]
 
 ``latency``: the student's per-replan compute at batch 1 on one thread: the network forward
@@ -8,6 +9,10 @@
 from seeded episodes; plus the per-drone cost of the network over 8 and 32 drones at once. Both
 network precisions (the int8 MLP, which flies by default, and fp32) are measured in the same run, each
 with and without the reflected observation's candidates (``mirror``, on by default in flight).
+``--companion`` adds a network whose candidates join the pool (``StudentPlanner(companions=...)``);
+``--shipped`` times the planner that flies by default, the shipped policy with the shipped
+companions and clearance (:mod:`primer_il.planner`). Without a checkpoint the policy has random
+weights, which time like trained ones but pick differently.
 ``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor
 in one run (each warmed up first, so NLP building and pool start-up are not counted).
 """
@@ -17,6 +22,7 @@ from __future__ import annotations
 import argparse
 import functools
 import time
+from collections.abc import Sequence
 
 import numpy as np
 import torch
@@ -26,7 +32,7 @@ from experts.expert import Expert
 from primer_il.evaluation import decision_states
 from primer_il.executors import ProcessExecutor, SerialExecutor
 from primer_il.inference import DEFAULT_PRECISION, PRECISIONS, Precision
-from primer_il.planner import StudentPlanner
+from primer_il.planner import CLEARANCE, COMPANIONS, StudentPlanner
 from primer_il.policy import StudentPolicy
 
 
@@ -44,13 +50,19 @@ def latency(
     samples: int,
     precision: Precision = DEFAULT_PRECISION,
     mirrors: tuple[bool, ...] = (True, False),
+    companions: Sequence[StudentPolicy] = (),
+    clearance: float = CLEARANCE,
 ) -> dict[str, float]:
     """Median milliseconds of the network, the selection and both, batch 1, one thread, for each
     ``mirror`` setting in ``mirrors`` (keys ``mirror_on/...``, ``mirror_off/...``). The settings
-    take turns on every observation, so a change in the machine's load reaches them alike."""
+    take turns on every observation, so a change in the machine's load reaches them alike.
+    ``network`` is every network's forward (``policy``'s and the ``companions``')."""
     torch.set_num_threads(1)
     # what flies: its forward, its selection
-    planners = {m: StudentPlanner(policy, precision=precision, mirror=m) for m in mirrors}
+    planners = {
+        m: StudentPlanner(policy, precision=precision, mirror=m, clearance=clearance, companions=companions)
+        for m in mirrors
+    }
     observations = recorded_observations(samples)
     times: dict[bool, tuple[list[float], list[float], list[float]]] = {m: ([], [], []) for m in mirrors}
     out: dict[str, float] = {}
@@ -113,6 +125,13 @@ def main(argv: list[str] | None = None) -> None:
     sub = parser.add_subparsers(dest="what", required=True)
     lat = sub.add_parser("latency", help="student compute per replan")
     lat.add_argument("--checkpoint", default=None, help="a policy checkpoint (default: random weights)")
+    lat.add_argument(
+        "--companion", action="append", default=[], help="a companion network's checkpoint (repeatable)"
+    )
+    lat.add_argument(
+        "--shipped", action="store_true", help="the shipped planner: shipped policy, companions, clearance"
+    )
+    lat.add_argument("--clearance", type=float, default=CLEARANCE, help=f"m (default {CLEARANCE})")
     lat.add_argument("--samples", type=int, default=500)
     lat.add_argument("--precision", choices=("both", *PRECISIONS), default="both")
     lat.add_argument("--mirror", choices=("both", "on", "off"), default="both")
@@ -123,18 +142,26 @@ def main(argv: list[str] | None = None) -> None:
     if args.what == "latency":
         if args.samples < 40:
             parser.error("--samples must be >= 40")
-        if args.checkpoint:
-            from primer_il.checkpoint import load_policy
+        if args.shipped and (args.checkpoint or args.companion):
+            parser.error("--shipped takes the shipped files: give it without --checkpoint and --companion")
+        if args.clearance < 0:
+            parser.error(f"--clearance must be >= 0 (m), got {args.clearance}")
+        from primer_il.checkpoint import PRETRAINED, load_policy
 
-            policy = load_policy(args.checkpoint)
-        else:
-            policy = StudentPolicy()
+        checkpoint = str(PRETRAINED) if args.shipped else args.checkpoint
+        policy = load_policy(checkpoint) if checkpoint else StudentPolicy()
+        companions = [load_policy(c) for c in (COMPANIONS if args.shipped else args.companion)]
         precisions = PRECISIONS[::-1] if args.precision == "both" else (args.precision,)
         mirrors = {"both": (True, False), "on": (True,), "off": (False,)}[args.mirror]
-        print(f"student latency, batch 1, 1 thread, {args.samples} observations (median ms):")
+        print(
+            f"student latency, batch 1, 1 thread, {args.samples} observations (median ms); "
+            f"policy {checkpoint or 'random weights'}, {len(companions)} companion(s), "
+            f"clearance {args.clearance} m:"
+        )
         result = {}
         for p in precisions:
-            result |= {f"{p}/{k}": v for k, v in latency(policy, args.samples, p, mirrors).items()}
+            times = latency(policy, args.samples, p, mirrors, companions, args.clearance)
+            result |= {f"{p}/{k}": v for k, v in times.items()}
     else:
         if args.workers < 1 or args.states < 2 * args.workers:
             parser.error("--workers must be >= 1 and --states >= 2 x workers")

@@ -49,7 +49,9 @@ CLEARANCE = 0.1
 #: :data:`CLEARANCE` against the shipped policy alone, on fresh sets under a rule written first
 #: (docs/results/checks/s27/rule.txt): 1,880 against 1,876 successes over 400 single trefoils and
 #: 600 + 900 exchanges, the single trefoil's paired cost -1.24 +- 0.36 (0.30 s faster), the
-#: exchanges 0.06-0.08 s faster; about 0.4 ms more per replan (two forwards, twice the candidates).
+#: exchanges 0.06-0.08 s faster. It costs about 0.65 ms more per replan with the clearance (two
+#: forwards, twice the candidates): 1.61-1.67 against 0.96-1.00 ms, ``python -m primer_il.bench
+#: latency --shipped`` against the policy alone, taking turns (2026-12-22).
 COMPANIONS: tuple[str, ...] = (str(PRETRAINED_COMPANION),)
 
 
