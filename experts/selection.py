@@ -120,6 +120,7 @@ from primer_env.core.trajectory import (
 from primer_env.observation import HORIZON
 
 FloatArray = NDArray[np.float64]
+Mask = NDArray[np.bool_]
 #: Weight of one metre of penetration (or one unit of relative limit excess) against the cost.
 PENALTY = 1e4
 #: Samples per candidate over its duration (odd: Simpson's rule).
@@ -338,25 +339,31 @@ def select_checked(
     if repairs.smoothing:
         actions = smoothed(obs, actions, repairs.smoothing, cfg.limits.j)
     scene = _scene(obs, cfg)
+    # The slots excused from the feasibility test, as every candidate starts in their boxes: the
+    # ordinary boxes', in the clearance pass too. A start inside a grown box but outside the
+    # ordinary one excuses nothing there: no candidate has the room, and excusing the box would
+    # pass a pick that runs into the ordinary one as feasible (s27's pass did so).
+    inside = _slots_inside(scene, cfg)
     if repairs.clearance:
         roomy = dataclasses.replace(cfg, prediction_margin=cfg.prediction_margin + repairs.clearance)
-        pick = _pick_repaired(scene, actions, roomy, repairs)
+        pick = _pick_snapped(scene, actions, roomy, repairs, inside)
         if pick.feasible:
             return pick
-    return _pick_repaired(scene, actions, cfg, repairs)
+    return _pick_snapped(scene, actions, cfg, repairs, inside)
 
 
-def _pick_repaired(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs) -> Choice:
+def _pick_snapped(scene: Scene, actions: FloatArray, cfg: ExpertConfig, rep: Repairs, inside: Mask) -> Choice:
     """The pick among the snapped candidates if one is feasible, else among the originals."""
-    if repairs.snap_to_goal:
-        pick = _pick(scene, snapped_to_goal(scene, actions), cfg, repairs)
+    if rep.snap_to_goal:
+        pick = _pick(scene, snapped_to_goal(scene, actions), cfg, rep, inside)
         if pick.feasible:
             return pick
-    return _pick(scene, actions, cfg, repairs)
+    return _pick(scene, actions, cfg, rep, inside)
 
 
-def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs) -> Choice:
-    """The best of ``actions`` and of their retimed (or slowed-down) copies, and its feasibility."""
+def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs, inside: Mask) -> Choice:
+    """The best of ``actions`` and of their retimed (or slowed-down) copies, and its feasibility,
+    the slots ``inside`` (``(k + n,)``) excused from the test."""
     measured = _measure(scene, actions, cfg, between=False)
     if repairs.retime:
         copies = retimed(actions, measured.peak_ratio, repairs.shrink)
@@ -370,13 +377,11 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best, measured = _verified_best(scene, actions, measured, cfg)
     collides = measured.collision[best] > 0.0
-    if collides:  # only then does the start's position matter (most picks are clear)
-        inside = _slots_inside(scene, cfg)
-        if inside.any():
-            # Every candidate is charged for the boxes the start is inside; the pick is still
-            # infeasible if it also runs into another one.
-            others = without_slots(scene, ~inside)
-            collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
+    if collides and inside.any():  # only then does the start's position matter (most picks are clear)
+        # Every candidate is charged for the boxes the start is inside; the pick is still
+        # infeasible if it also runs into another one.
+        others = without_slots(scene, ~inside)
+        collides = _measure(others, actions[best : best + 1], cfg).collision[0] > 0.0
     choice = Choice(actions[best], bool(not collides and measured.violation[best] <= 0.0))
     return _refined(scene, choice, cfg, repairs.refine) if repairs.refine is not None else choice
 

@@ -329,6 +329,25 @@ def test_a_clearance_prefers_room_around_the_obstacles_and_falls_back_without_it
     assert not select_checked(obs, straight[None], strict).feasible
 
 
+def test_a_start_within_the_clearance_of_a_box_excuses_nothing():
+    """Only the ordinary box excuses a start inside it: 5 cm outside it, inside the box grown by
+    the clearance, a pick into the ordinary box stays infeasible (the committed plan is kept)."""
+    from primer_env.core.trajectory import action_from_duration
+
+    into = np.zeros(22)  # to the goal in 2.5 s, bowed 0.3 m toward the box
+    into[0:15:3] = np.linspace(0.4, 2.0, 5) / POS_SCALE
+    into[1:15:3] = np.array([0.2, 0.3, 0.3, 0.15, 0.0]) / POS_SCALE
+    into[21] = action_from_duration(2.5)
+    obs = _obs_with_boxes([lambda t: [0.6, 0.55, 0.0]])  # its inflated box 5 cm from the start
+    assert evaluate(obs, into[None], CFG).collision[0] > 0
+    assert not select_checked(obs, into[None], CFG).feasible
+    assert not select_checked(obs, into[None], CFG, Repairs(clearance=0.1)).feasible
+    # Inside the ordinary box the way out is still excused, with or without the clearance.
+    on = _obs_with_boxes([lambda t: [0.0, 0.45, 0.0]])
+    for repairs in (Repairs(), Repairs(clearance=0.1)):
+        assert select_checked(on, into[None], CFG, repairs).feasible
+
+
 @pytest.mark.parametrize("value", [-0.1, float("nan"), float("inf")])
 def test_a_clearance_must_be_finite_and_not_negative(value):
     with pytest.raises(ValueError, match="clearance must be a finite number >= 0"):
