@@ -11,8 +11,9 @@ network precisions (the int8 MLP, which flies by default, and fp32) are measured
 with and without the reflected observation's candidates (``mirror``, on by default in flight).
 ``--companion`` adds a network whose candidates join the pool (``StudentPlanner(companions=...)``);
 ``--shipped`` times the planner that flies by default, the shipped policy with the shipped
-companions and clearance (:mod:`primer_il.planner`). Without a checkpoint the policy has random
-weights, which time like trained ones but pick differently.
+companions and clearance (:mod:`primer_il.planner`; ``--clearance`` may still replace the
+latter). Without a checkpoint the policy has random weights, which time like trained ones but
+pick differently.
 ``labeling``: the same decision states labeled by the ``serial`` and the ``process`` executor
 in one run (each warmed up first, so NLP building and pool start-up are not counted).
 """
@@ -144,8 +145,8 @@ def main(argv: list[str] | None = None) -> None:
             parser.error("--samples must be >= 40")
         if args.shipped and (args.checkpoint or args.companion):
             parser.error("--shipped takes the shipped files: give it without --checkpoint and --companion")
-        if args.clearance < 0:
-            parser.error(f"--clearance must be >= 0 (m), got {args.clearance}")
+        if not (0 <= args.clearance < float("inf")):  # nan fails too
+            parser.error(f"--clearance must be a finite number >= 0 (m), got {args.clearance}")
         from primer_il.checkpoint import PRETRAINED, load_policy
 
         checkpoint = str(PRETRAINED) if args.shipped else args.checkpoint

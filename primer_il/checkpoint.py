@@ -127,7 +127,10 @@ if __name__ == "__main__":  # python -m primer_il.checkpoint [--companion] [--fp
 
     flags = [a for a in sys.argv[1:] if a in ("--companion", "--fp32")]
     args = [a for a in sys.argv[1:] if a not in flags]
-    if len(args) not in (1, 2) or args[0] in ("-h", "--help"):
+    unknown = [a for a in args if a.startswith("--") and a != "--help"]
+    if unknown:
+        print(f"primer_il.checkpoint: error: unknown option {unknown[0]!r}", file=sys.stderr)
+    if unknown or len(args) not in (1, 2) or args[0] in ("-h", "--help"):
         sys.exit(
             "usage: python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt [NOTE]  (ships it "
             "as the default policy, or with --companion as the shipped planner's companion; in half "

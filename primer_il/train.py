@@ -81,8 +81,9 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
         batches.close()
         rounds.close()
         _say(f"final policy: round {chosen} (best held-out evaluation)")
-        if "refit" in run.state:
-            _say(_refit_line(run.state["refit"]))
+        refit = run.state.get("refit")
+        if refit and settings.dagger.refit_epochs and refit["rounds"] == run.completed_rounds:
+            _say(_refit_line(refit))  # not a record left by an earlier, shorter run
     finally:
         executor.close()
     plot_curves(Path(out_dir) / "tb", Path(out_dir) / "curves.png")

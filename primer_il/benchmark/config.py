@@ -177,7 +177,8 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         if not Path(path).is_file():
             raise ValueError(f"companions: {path!r} does not exist (give companions=[PATH,...] of .pt files)")
     clearance = data["clearance"]
-    if clearance is not None and not (isinstance(clearance, int | float) and 0 <= clearance < float("inf")):
+    number = isinstance(clearance, int | float) and not isinstance(clearance, bool)
+    if clearance is not None and not (number and 0 <= clearance < float("inf")):
         raise ValueError(f"clearance must be a finite number >= 0, got {clearance!r}")
     publish = not quick if data["publish"] is None else data["publish"]
     if not isinstance(publish, bool):

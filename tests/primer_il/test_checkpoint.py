@@ -42,3 +42,15 @@ def test_half_precision_rounds_the_weights_and_an_unknown_target_is_refused(ship
     assert json.loads(policy.with_suffix(".json").read_text())["precision"] == "float16"
     with pytest.raises(ValueError, match="target must be PRETRAINED or PRETRAINED_COMPANION"):
         checkpoint.ship(source, target=tmp_path / "elsewhere.pt")
+
+
+def test_the_cli_names_an_unknown_option_and_ships_nothing(tmp_path):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "primer_il.checkpoint", "--fp16", str(tmp_path / "policy.pt")],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert proc.returncode != 0
+    assert "unknown option '--fp16'" in proc.stderr and "usage:" in proc.stderr

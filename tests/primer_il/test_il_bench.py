@@ -27,6 +27,7 @@ def test_latency_refuses_mixed_or_bad_planner_arguments(capsys):
     for argv, word in (
         (["--shipped", "--companion", "x.pt"], "--shipped"),
         (["--clearance", "-0.1"], "--clearance"),
+        (["--clearance", "nan"], "--clearance"),
     ):
         with pytest.raises(SystemExit):
             bench.main(["latency", *argv])

@@ -59,7 +59,7 @@ def test_the_students_options_are_checked_before_anything_flies_and_recorded(tmp
 
     with pytest.raises(ValueError, match=r"companions: .*typo\.pt.* does not exist"):
         settings(_data(companions=[str(tmp_path / "typo.pt")]))
-    for bad in (-0.1, float("inf")):
+    for bad in (-0.1, float("inf"), float("nan"), True, "0.1"):
         with pytest.raises(ValueError, match="clearance must be a finite number >= 0"):
             settings(_data(clearance=bad))
     plain = settings(_data())
