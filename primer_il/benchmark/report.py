@@ -37,16 +37,35 @@ HEADERS = {
 }  # fmt: skip
 
 
-def machine() -> str:
-    """The CPU model and core count (for the result files)."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
+def machine(cpuinfo: str | None = None) -> str:
+    """The CPU model, with its family, model number and clock where ``/proc/cpuinfo`` gives them
+    (two CPUs of one model name can differ several times in speed), and the core count, for the
+    result files. ``cpuinfo``: that file's text (read from /proc when ``None``)."""
+    if cpuinfo is None:
+        try:
+            cpuinfo = Path("/proc/cpuinfo").read_text()
+        except OSError:
+            cpuinfo = ""
+    fields: dict[str, str] = {}
+    for line in cpuinfo.splitlines():
+        key, sep, value = line.partition(":")
+        if not sep:
+            if fields:  # the first processor's block is enough
                 break
-    except OSError:
+            continue
+        fields.setdefault(key.strip(), value.strip())
+    model = fields.get("model name") or platform.processor() or platform.machine()
+    details = [
+        f"{label} {fields[key]}"
+        for key, label in (("cpu family", "family"), ("model", "model"))
+        if key in fields
+    ]
+    try:
+        details.append(f"{float(fields['cpu MHz']):.0f} MHz")
+    except (KeyError, ValueError):  # not reported, or not a number: leave the clock out
         pass
+    if details:
+        model += f" ({', '.join(details)})"
     return f"{model}, {os.cpu_count()} cores"
 
 
