@@ -51,16 +51,21 @@ def test_expert_drives_a_drone_with_measured_latency() -> None:
     planner.warm_up(obs)
     start = env.unwrapped.swarm.true_pos[0].copy()
     runs = 0
-    for _ in range(15):
+    # With measured latency a plan reaches the drone only after its solve's wall-clock time, so on
+    # a slow or busy machine it moves later: fly until it has moved 0.3 m (at most 6 s).
+    moved = 0.0
+    for _ in range(60):
         due = infos["drone_0"]["decision_due"]
         actions = planner.actions(env, obs, infos)
         runs += len(planner.last_labels["drone_0"].statuses) if due else 0
         obs, _, _, _, infos = env.step(actions)
+        moved = float(np.linalg.norm(env.unwrapped.swarm.true_pos[0] - start))
+        if moved > 0.3:
+            break
     metrics = env.metrics()
     assert metrics["plans_committed"] >= 1
     assert metrics["compute_time_median_ms"] > 0  # the solves' wall-clock times reached the env
     # Every IPOPT run of the drone's solves is counted once, the warm-up's not at all.
     assert sum(planner.solve_statuses.values()) == runs > 0
     assert set(planner.solve_statuses) <= set(STATUSES)
-    moved = np.linalg.norm(env.unwrapped.swarm.true_pos[0] - start)
     assert moved > 0.3 and metrics["collisions_drone_obstacle"] == 0

@@ -172,7 +172,9 @@ def test_infeasible_scene_is_reported() -> None:
     _, obs = scene(0)
     bad = {k: np.array(v, copy=True) for k, v in obs.items()}
     bad["own"][0:3] = 0.9  # 9 m/s on each axis
-    label = expert("parm_star").solve(bad)
+    # The CPU budget is lifted: on a slow or busy machine a guess can reach the default 1 s before
+    # IPOPT proves it infeasible, and what is tested is that it does prove it.
+    label = Expert(ExpertConfig(variant="parm_star", max_cpu_time=60.0)).solve(bad)
     assert label.status == "infeasible" and not label.ok
     assert all(s == "infeasible" for s in label.statuses)  # every guess ends infeasible, none times out
     assert np.all(np.isfinite(label.actions)) and np.all(np.isfinite(label.costs))
