@@ -52,9 +52,9 @@ def test_expert_drives_a_drone_with_measured_latency() -> None:
     start = env.unwrapped.swarm.true_pos[0].copy()
     runs = 0
     # With measured latency a plan reaches the drone only after its solve's wall-clock time, so on
-    # a slow or busy machine it moves later: fly until it has moved 0.3 m (at most 6 s).
+    # a slow or busy machine it moves later: fly until it has moved 0.3 m (at most 10 s).
     moved = 0.0
-    for _ in range(60):
+    for _ in range(100):
         due = infos["drone_0"]["decision_due"]
         actions = planner.actions(env, obs, infos)
         runs += len(planner.last_labels["drone_0"].statuses) if due else 0
