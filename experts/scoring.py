@@ -194,6 +194,25 @@ def _box(points, lo, hi):  # pragma: no cover - compiled
 
 
 @njit(cache=True, fastmath=False)
+def _support(basis):  # pragma: no cover - compiled
+    """Per sample ``i`` of ``basis`` ``(orders, m, n)``, the columns ``lo[i] <= j < hi[i]`` outside
+    which every order's value is exactly zero (``lo = hi = 0`` where every value is)."""
+    orders, m, n = basis.shape
+    lo = np.empty(m, dtype=np.int64)
+    hi = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        lo[i], hi[i] = n, 0
+        for order in range(orders):
+            for j in range(n):
+                if basis[order, i, j] != 0.0:
+                    lo[i] = min(lo[i], j)
+                    hi[i] = max(hi[i], j + 1)
+        if lo[i] >= hi[i]:
+            lo[i], hi[i] = 0, 0
+    return lo, hi
+
+
+@njit(cache=True, fastmath=False)
 def score_candidates(
     actions,  # (k, 22) normalized actions (primer_env.core.trajectory)
     start,  # (7,) velocity, acceleration, yaw rate at the start (position and yaw are 0)
@@ -255,6 +274,11 @@ def score_candidates(
     near = np.zeros(n, dtype=np.bool_)
     box_lo = np.empty(3)  # the candidate's control points' box
     box_hi = np.empty(3)
+    # Per sample, the columns where any order's basis value is nonzero (a cubic's 4 of 10, a
+    # quadratic's 3 of 9): the other terms are exact zeros, and leaving them out changes no sum.
+    pos_lo, pos_hi = _support(basis_pos)
+    yaw_lo, yaw_hi = _support(basis_yaw)
+    scales = np.empty(4)
     for c in range(k):
         T = t_min + (actions[c, 21] + 1.0) * 0.5 * (t_max - t_min)
         # Control points (the layout of primer_env.core.trajectory): three from the start state,
@@ -280,20 +304,22 @@ def score_candidates(
         yaw_cost = 0.0
         jerk_cost = 0.0
         fov_cost = 0.0
-        worst = 0.0
+        for order in range(4):
+            scales[order] = T**-order
+        # The largest ratio to each limit (the peak ratio's powers are taken once, at the end)
+        worst_v = worst_a = worst_j = worst_yaw = worst_down = 0.0
         for i in range(m):
             t = T * i / (m - 1)
             for order in range(4):
-                scale = T**-order
                 for ax in range(3):
                     acc = 0.0
-                    for j in range(num_pos):
+                    for j in range(pos_lo[i], pos_hi[i]):
                         acc += basis_pos[order, i, j] * pos[j, ax]
-                    deriv[order, ax] = acc * scale
+                    deriv[order, ax] = acc * scales[order]
             psi = 0.0
             psi_rate = 0.0
             psi_acc = 0.0
-            for j in range(num_yaw):
+            for j in range(yaw_lo[i], yaw_hi[i]):
                 psi += basis_yaw[0, i, j] * yaw[j]
                 psi_rate += basis_yaw[1, i, j] * yaw[j]
                 psi_acc += basis_yaw[2, i, j] * yaw[j]
@@ -304,19 +330,26 @@ def score_candidates(
             # as the expert keeps it: on the horizontal norm and on the vertical component.
             for order in range(1, 4):
                 horizontal = np.sqrt(deriv[order, 0] ** 2 + deriv[order, 1] ** 2)
+                r_max = 0.0
                 for r in (horizontal / limits[order - 1], abs(deriv[order, 2]) / limits[order - 1]):
                     if r > 1.0 + LIMIT_TOL:
                         violation[c] += r - 1.0
-                    worst = max(worst, r ** exponents[order - 1])
+                    r_max = max(r_max, r)
+                if order == 1:
+                    worst_v = max(worst_v, r_max)
+                elif order == 2:
+                    worst_a = max(worst_a, r_max)
+                else:
+                    worst_j = max(worst_j, r_max)
             r = abs(psi_rate) / limits[3]
             if r > 1.0 + LIMIT_TOL:
                 violation[c] += r - 1.0
-            worst = max(worst, r)
+            worst_yaw = max(worst_yaw, r)
             if deriv[2, 2] < 0.0:  # a multirotor cannot pull down (the expert's a_z >= -0.8 g)
                 r = -deriv[2, 2] / limits[4]
                 if r > 1.0 + LIMIT_TOL:
                     violation[c] += r - 1.0
-                worst = max(worst, np.sqrt(r))
+                worst_down = max(worst_down, r)
             yaw_cost += quad[i] * psi_acc * psi_acc
             jerk_cost += quad[i] * (deriv[3, 0] ** 2 + deriv[3, 1] ** 2 + deriv[3, 2] ** 2)
             px, py, pz = deriv[0, 0], deriv[0, 1], deriv[0, 2]
@@ -385,5 +418,8 @@ def score_candidates(
             + weights[3] * T * fov_cost
             + weights[4] * T * jerk_cost
         )
-        peak[c] = worst
+        # The powers are increasing, so the power of the largest ratio is the largest power.
+        peak[c] = max(
+            worst_v, worst_a ** exponents[1], worst_j ** exponents[2], worst_yaw, np.sqrt(worst_down)
+        )
     return cost, collision, violation, peak
