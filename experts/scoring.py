@@ -279,6 +279,7 @@ def score_candidates(
     pos_lo, pos_hi = _support(basis_pos)
     yaw_lo, yaw_hi = _support(basis_yaw)
     scales = np.empty(4)
+    worst = np.empty(3)
     for c in range(k):
         T = t_min + (actions[c, 21] + 1.0) * 0.5 * (t_max - t_min)
         # Control points (the layout of primer_env.core.trajectory): three from the start state,
@@ -306,8 +307,9 @@ def score_candidates(
         fov_cost = 0.0
         for order in range(4):
             scales[order] = T**-order
-        # The largest ratio to each limit (the peak ratio's powers are taken once, at the end)
-        worst_v = worst_a = worst_j = worst_yaw = worst_down = 0.0
+        # The largest ratio to each limit: v, a, j (the peak ratio's roots are taken once, at the end)
+        worst[:] = 0.0
+        worst_yaw = worst_down = 0.0
         for i in range(m):
             t = T * i / (m - 1)
             for order in range(4):
@@ -330,17 +332,10 @@ def score_candidates(
             # as the expert keeps it: on the horizontal norm and on the vertical component.
             for order in range(1, 4):
                 horizontal = np.sqrt(deriv[order, 0] ** 2 + deriv[order, 1] ** 2)
-                r_max = 0.0
                 for r in (horizontal / limits[order - 1], abs(deriv[order, 2]) / limits[order - 1]):
                     if r > 1.0 + LIMIT_TOL:
                         violation[c] += r - 1.0
-                    r_max = max(r_max, r)
-                if order == 1:
-                    worst_v = max(worst_v, r_max)
-                elif order == 2:
-                    worst_a = max(worst_a, r_max)
-                else:
-                    worst_j = max(worst_j, r_max)
+                    worst[order - 1] = max(worst[order - 1], r)
             r = abs(psi_rate) / limits[3]
             if r > 1.0 + LIMIT_TOL:
                 violation[c] += r - 1.0
@@ -420,6 +415,6 @@ def score_candidates(
         )
         # The powers are increasing, so the power of the largest ratio is the largest power.
         peak[c] = max(
-            worst_v, worst_a ** exponents[1], worst_j ** exponents[2], worst_yaw, np.sqrt(worst_down)
+            worst[0], worst[1] ** exponents[1], worst[2] ** exponents[2], worst_yaw, np.sqrt(worst_down)
         )
     return cost, collision, violation, peak

@@ -26,9 +26,8 @@ import torch
 
 import experts.scoring
 import experts.selection
-from primer_il.checkpoint import PRETRAINED, load_policy
+from primer_il.evaluate import build_planner
 from primer_il.evaluation import decision_states
-from primer_il.planner import CLEARANCE, COMPANIONS, StudentPlanner
 
 SCENARIOS = (
     {"scenario": "single_trefoil", "max_time": 10.0},
@@ -63,9 +62,7 @@ def recorded_calls(states: int) -> list[tuple]:
         calls.append(tuple(np.array(a) if isinstance(a, np.ndarray) else a for a in args))
         return real(*args)
 
-    planner = StudentPlanner(
-        load_policy(str(PRETRAINED)), clearance=CLEARANCE, companions=[load_policy(c) for c in COMPANIONS]
-    )
+    planner = build_planner("primer")  # the shipped planner, as the benchmark flies it
     experts.selection.score_candidates = recording
     try:
         for i, env_config in enumerate(SCENARIOS):
