@@ -1,6 +1,6 @@
 """Expert benchmark: solve time, success and cost of PARM / PARM*, and flights in the environment.
 
-    python -m experts.bench [--scenes 50] [--flights 20] [--out docs/bench/experts.md]
+    python -m experts.bench [--scenes 50] [--flights 20] [--out docs/results/experts/README.md]
 
 *Solves*: for each environment (1 agent + 2 obstacles, 3 agents + 2 obstacles, the paper's
 position exchange on a 3.0 m circle, oracle prediction) ``--scenes`` seeded scenes are made by
@@ -136,7 +136,7 @@ def to_markdown(solves: list[dict], flights: list[dict], scenes: int) -> str:
     lines = [
         "# Expert benchmark",
         "",
-        f"`python -m experts.bench --scenes {scenes}`, one core of this project's 2-core machine,",
+        f"`python -m experts.bench --scenes {scenes}`, one core of a {os.cpu_count()}-core machine,",
         f"{time.strftime('%Y-%m-%d')}. Solve time is the whole `Expert.solve` call (guess ranking,",
         "all IPOPT runs, conversion), after one warm-up solve per problem shape.",
         "",
@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=50)
     parser.add_argument("--flights", type=int, default=20, help="seeds per flight case (0: skip)")
-    parser.add_argument("--out", default="docs/bench/experts.md")
+    parser.add_argument("--out", default="docs/results/experts/README.md")
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.flights < 0:
         parser.error("--scenes must be >= 1 and --flights >= 0")

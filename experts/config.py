@@ -38,19 +38,18 @@ class ExpertConfig:
             detections, which misses a trefoil by 0.10 m (median) over the next 0.5 s and 0.30 m
             over 1 s even when the track is fresh; the other drones' trajectories are shared
             exactly and need only ``margin``. ``0`` (the default): 0.05 and 0.1 m did not make
-            the student's exchanges measurably safer (docs/results/README.md, 2026-12-20).
+            the student's exchanges measurably safer.
         time_factor: PARM's total time as a multiple of the double-integrator minimum time.
         fov_x_deg: the camera's horizontal field of view (the FOV cost's cone).
         fov_y_deg: the camera's vertical field of view, or ``None`` (the default). ``None`` gives
-            DESIGN section 9's circular cone of half-angle ``fov_x / 2``, which leaves the
+            the paper's circular cone of half-angle ``fov_x / 2``, which leaves the
             vertical field unused (as the original code did): an obstacle 30 deg above the
             camera axis counts as in view although the 76 x 47 deg frustum misses it. A value
             gives the elliptic cone inscribed in the ``fov_x`` by ``fov_y`` frustum
             (:func:`primer_env.core.cost.fov_stretch`): inside it means inside the frustum, and a
             centred obstacle pays the same as with the circular cone.
         fov_samples: Simpson samples of the FOV integral (odd, >= 3). 29: with 15, IPOPT found
-            paths whose FOV term was low at the samples and high between them (a dense integral
-            of the label 3.5 above the NLP's on average, 66 at worst; 0.13 and 4.0 with 29).
+            paths whose FOV term was low at the samples and high between them.
         obstacle_samples: obstacle positions per segment in the separation constraints (each
             inflated by the obstacle's motion over its share of the segment).
         max_iter / max_cpu_time: IPOPT budget per solve (iterations, seconds).

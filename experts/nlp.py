@@ -7,7 +7,8 @@ from the state and ``T``, and ``q8 = q9 = q7``, ``y8 = y7``). PARM* also optimiz
 ``T`` and one separating plane ``(n, d)`` per (obstacle or agent slot, segment); PARM takes both as
 parameters.
 
-Cost (DESIGN section 9): ``c_jerk int |j|^2 + c_yaw int yaw''^2 + c_final |p(T) - G|^2 + c_time T
+Cost (docs/design.md#the-experts-parm-and-parm):
+``c_jerk int |j|^2 + c_yaw int yaw''^2 + c_final |p(T) - G|^2 + c_time T
 + c_fov sum_i int f_i^3`` with ``f_i = cos(fov_x / 2) - cos(angle between the camera axis and obstacle
 i)``, summed over every obstacle slot, by Simpson's rule (with ``fov_y_deg`` set, the angle of
 the elliptic cone inscribed in the frustum: :func:`primer_env.core.cost.fov_stretch`). The camera

@@ -5,8 +5,8 @@ minimum of the cost the expert optimizes: the student's total time and control p
 a little everywhere, and the selection can only choose among them. Scoring one candidate takes
 the compiled scorer 5-20 us (more with every occupied observation slot), so tens of trials
 around the pick fit in a replanning budget of a few milliseconds. :func:`refine` runs such a
-search (by default 8 rounds of 8 trials: 32 per round took 7.4 ms per drone among 8 drones, over
-the 5 ms budget; docs/results/checks/s23):
+search (by default 8 rounds of 8 trials, which keeps a drone's full step within 5 ms in swarms;
+32 per round does not):
 
 - each round draws ``samples`` Gaussian perturbations of the incumbent, one standard deviation
   per coordinate given in metres, radians and seconds (:meth:`Refinement.steps`): the free

@@ -87,7 +87,7 @@ def scene_from_observation(obs: dict) -> Scene:
 
 
 def within_planning_radius(scene: Scene, radius: float) -> Scene:
-    """``scene`` with its goal clipped to ``radius`` from the start (DESIGN section 9: G is the
+    """``scene`` with its goal clipped to ``radius`` from the start (docs/design.md: G is the
     goal clipped to the planning radius). The observation clips it to GOAL_SCALE (10 m), the
     default radius, so only a smaller one changes it."""
     dist = float(np.linalg.norm(scene.goal))

@@ -28,7 +28,7 @@ LIMIT_TOL = 1e-6
 #: Margin (m) of the slots' reach boxes, far above the rounding of a convex combination.
 _REACH_TOL = 1e-6
 #: Samples of the hover after a candidate's end, up to the prediction horizon: a committed plan is
-#: flown as a hover at its end point (DESIGN section 4), and the expert's NLP keeps that hover
+#: flown as a hover at its end point (docs/design.md#the-trajectory), and the expert's NLP keeps that hover
 #: clear of every slot too (its hover planes), so a candidate ending where an obstacle will pass
 #: is a collision. Spaced at most (6 - 0.3) / 12 = 0.475 s apart, no wider than a 6 s candidate's
 #: own samples (0.25 s) by much.

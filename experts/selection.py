@@ -1,82 +1,15 @@
 """Score candidate trajectories on one observation and pick the best: the shared selection function.
 
-A planner that proposes several trajectories (the student's K outputs, or any list of actions)
-needs one rule to choose among them. This module evaluates what the expert optimizes (DESIGN
-section 9) on samples of each candidate in frame f (the loop over samples is compiled, in
-:mod:`experts.scoring`):
-
-    cost      = c_jerk * int |j|^2 + c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T
-                + c_fov * int sum_i f_i^3
-    collision = sum over samples and known obstacles / agents of the box penetration depth (m),
-                the hover at the end point until the 6 s horizon included (as the expert's NLP
-                keeps it clear: a committed plan is flown as that hover), plus, for two clear
-                samples in a row, the depth of any pass into a box between them: the clearance
-                cannot change faster than a bound on the relative speed, so an interval is
-                proven clear or halved until it is (experts.scoring.GAP_DEPTH); a candidate is
-                collision-free only if every instant is, not just every sample (:func:`evaluate`
-                tests every candidate so; :func:`select` only those it tries, best first, which
-                gives the same pick)
-    violation = sum over samples of the relative excess over the v, a, j, yaw-rate limits and
-                below the expert's lowest vertical acceleration, -0.8 g (MAX_DOWN_ACC: the
-                thrust stays upward); excesses below experts.scoring.LIMIT_TOL, the solver's
-                tolerance, are not counted
-
-The v, a and j limits are held as the expert's NLP holds them: on the horizontal norm and on the
-vertical component, because frame f is rotated by the drone's yaw, which the observation does not
-carry; a per-axis test in frame f would pass a diagonal that exceeds a world axis's limit by up to
-sqrt 2 (the environment measures the limits per world axis).
-
-and ranks by ``score = cost + PENALTY * (collision + violation)``. The pick is the lowest score
-among the collision-free candidates, or the lowest score overall when none is collision-free.
-
-:func:`select` also offers each candidate that exceeds a limit *slowed down*: its total time
-stretched by the factor that brings its peak velocity, acceleration, jerk and yaw rate within
-the limits (they scale as 1/s, 1/s^2, 1/s^3, 1/s; the start state is kept, so this is a first-order
-repair, checked again like any candidate). A learned planner's near-miss in timing then costs a
-slower trajectory instead of the choice of a worse path. Five further repairs are options
-(:class:`Repairs`), for a learned planner's candidates:
-
-- ``smoothing``: the candidates are replaced by their jerk-regularized versions first
-  (:mod:`experts.smoothing`), which repairs the jerk of short trajectories without slowing them.
-- ``retime``: every candidate is also offered retimed toward its limits, its total time multiplied
-  by its peak ratio (within [T_MIN, T_MAX]): sped up when it stays below every limit, slowed down
-  when it exceeds one (this replaces the margin-stretched copies). Like the stretch it is first
-  order (the start state is held), so a retimed copy can still exceed a limit by a little; it is
-  then scored, and penalized, like any candidate. The expert's solutions sit on their limits (its
-  total time is a decision variable); a student's copy of one rarely does.
-- ``snap_to_goal`` (:func:`snapped_to_goal`): the candidates' end points are moved onto the goal,
-  the change spread over the free control points. The expert's solutions end on the goal (clipped
-  to the planning radius; the final-position weight is 100); the student's end points miss it by
-  decimetres to metres, and as the final term then dominates the score, the pick went to the
-  candidate whose end was closest instead of the best trajectory. When the best-ranked snapped
-  candidate is not feasible (a far goal from rest can lie beyond the longest trajectory's reach),
-  the originals are ranked instead.
-- ``shrink`` (:func:`retimed` with ``shrink``): a stretched or retimed copy that would need more
-  than T_MAX is flown in T_MAX, its free position points drawn toward the start by the factor T_MAX
-  could not take (v, a and j then fall by that factor at least, exactly so from rest). Without it,
-  from rest far from the goal a student's copy that is a few percent over its limit stays over it,
-  no candidate is feasible, and the drone hovers (the shipped policy on the single trefoil: 60 %
-  of the first second's picks, a 0.4 s late start). Off by default: it flies the drone faster,
-  and without the env's ``track_growth`` that cost collisions (docs/training/README.md).
-- ``refine`` (:mod:`experts.refinement`): a local random search around the pick, scored like any
-  candidate but with the obstacles' boxes grown by its ``clearance``; its result replaces the
-  pick only if it scores lower that way and passes the whole test with those boxes (a feasible pick is
-  replaced only by a feasible one). As the pick itself is scored with the grown boxes, the result
-  may cost more than a pick that lacked that room. It runs on each pick made: when no snapped
-  candidate is feasible, on the snapped pick and then, unless that became feasible, on the
-  originals' pick (twice the time).
-- ``clearance`` (m): a preference for room around the predicted obstacles. The pick is made first
-  with every obstacle box grown by ``clearance`` (as ``prediction_margin`` grows it), and flown if
-  it is feasible so; only when no candidate is does the ordinary pick follow. Unlike a larger
-  ``prediction_margin``, which makes a pick that lacks the room infeasible (the drone then keeps
-  its committed plan), this never leaves a drone with less than it had. The expert's solutions,
-  and a student that imitates them closely, lie on the inflated boxes, where a prediction that
-  misses by a few centimetres is a collision (docs/results/README.md, ``s27``).
-:func:`select_checked` also reports whether the pick is feasible (free of collision and within
-every limit, as scored), so that a planner can keep flying its committed plan instead, as the
-experts do when a solve fails.
-The boxes are inflated like the expert's (drone half size + margin), and the obstacles follow
-their predicted splines from the observation, held at the end of the 6 s horizon.
+Every planner that proposes several trajectories (the student's candidates, or any list of
+actions) picks one here. Each candidate is scored on samples in frame f (the sample loop is
+compiled in :mod:`experts.scoring`) by what the expert optimizes, plus :data:`PENALTY` times its
+collision depth with the predicted, inflated boxes (proven between samples too) and its relative
+excess over the limits (held on norms, as the expert's NLP holds them). The pick is the lowest
+score among the collision-free candidates; :func:`select_checked` also says whether it is
+feasible, so that a planner can keep its committed plan instead. :class:`Repairs` lists the
+repairs offered for a learned planner's candidates (smoothing, snapping to the goal, retiming,
+shrinking, a local search, clearance). Formulas and the reason for each repair:
+docs/design.md#the-selection.
 """
 
 from __future__ import annotations
@@ -256,8 +189,7 @@ def _default_config() -> ExpertConfig:
 STRETCH_MARGIN = 1.05
 #: How much of the end point's miss each free position control point q3..q7 is moved by in
 #: :func:`snapped_to_goal`: a linear ramp, so the start state (q0..q2) is untouched and the path
-#: bends gradually toward the goal (moving only the last points, or all of them equally, was worse
-#: in closed loop: see docs/training/README.md).
+#: bends gradually toward the goal (moving only the last points, or all of them equally, flew worse).
 SNAP_RAMP = np.arange(1, 6) / 5.0
 
 
@@ -298,11 +230,20 @@ class Choice(NamedTuple):
 
 @dataclass(frozen=True)
 class Repairs:
-    """The optional repairs of a learned planner's candidates (see the module docstring): the
-    jerk-smoothing weight (``0``: off), retiming to the limits, snapping the end points onto the
-    goal, shrinking the copies that T_MAX cannot slow down enough, the local search around the
-    pick (``None``: off), and the clearance preferred around the obstacles (m, ``0``: off). The
-    default is none of them, which is what an expert's solutions need."""
+    """The optional repairs of a learned planner's candidates (docs/design.md#the-selection).
+
+    Args:
+        smoothing: weight of the jerk-regularized replacement of the free position points
+            (:mod:`experts.smoothing`; ``0``: off).
+        retime: also offer each candidate with its total time multiplied by its peak ratio to the
+            limits (sped up below them, slowed down above; first order, so checked again).
+        snap_to_goal: move the end points onto the goal along a ramp (:func:`snapped_to_goal`);
+            the originals are ranked when the best snapped candidate is infeasible.
+        shrink: fly a copy that would need more than T_MAX in T_MAX, its points drawn to the start.
+        refine: the local search around the pick (:mod:`experts.refinement`; ``None``: off).
+        clearance: m by which the obstacle boxes are grown for a first pick, flown if feasible.
+
+    The default is none of them, which is what an expert's solutions need."""
 
     smoothing: float = 0.0
     retime: bool = False
@@ -324,8 +265,10 @@ def select(
     obs: dict, actions: ArrayLike, config: ExpertConfig | None = None, repairs: Repairs = Repairs()
 ) -> FloatArray:
     """The trajectory to fly: the best of ``actions`` and of their slowed-down (or ``repairs``'
-    repaired) versions. Returns the chosen action (22,) (see the module docstring), feasible or
-    not; :func:`select_checked` also says which.
+    repaired) versions, as an action (22,), feasible or not; :func:`select_checked` also says
+    which. A candidate over a limit is also offered with its total time stretched by the factor
+    that brings its peaks within the limits (times :data:`STRETCH_MARGIN`), so that a near-miss in
+    timing costs a slower trajectory instead of the choice of a worse path.
     """
     return select_checked(obs, actions, config, repairs).action
 
@@ -342,7 +285,7 @@ def select_checked(
     # The slots excused from the feasibility test, as every candidate starts in their boxes: the
     # ordinary boxes', in the clearance pass too. A start inside a grown box but outside the
     # ordinary one excuses nothing there: no candidate has the room, and excusing the box would
-    # pass a pick that runs into the ordinary one as feasible (s27's pass did so).
+    # pass a pick that runs into the ordinary one as feasible.
     inside = _slots_inside(scene, cfg)
     if repairs.clearance:
         roomy = dataclasses.replace(cfg, prediction_margin=cfg.prediction_margin + repairs.clearance)

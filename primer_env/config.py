@@ -47,8 +47,7 @@ class EnvConfig:
         perception: ``"tracking"`` or ``"oracle"``; detection_noise: detection sigma;
         detection_rate: camera frames per second used for detections (a divisor of 1 / sim_dt);
         share_obstacles: share tracks between drones; share_period: seconds between shares
-            (0.1 s, every decision step: with 0.5 s, 21 of 600 of the shipped student's 3 + 2
-            exchanges failed against 10; docs/results/README.md, ``s19`` and ``s21``).
+            (0.1 s, every decision step: with 0.5 s twice as many 3 + 2 exchanges failed).
         track_growth: m/s by which each half edge of a tracked obstacle's box grows in the
             observation with the age of its track (the time since the detection its prediction
             rests on): the uncertainty of an obstacle the camera has lost. ``0`` (the default)

@@ -100,10 +100,6 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
     ## Version History
 
     * v0: initial release.
-    * v0, 2026-12-19 (results before this differ; the id is kept as nothing is released yet):
-      event times matched to the simulation steps (a replanning cycle had taken one step too many
-      about half the time), an arrived drone drops its plan in flight, a refused measured-latency
-      step changes nothing.
     """
 
     metadata = {
@@ -216,7 +212,7 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         return obs, rewards, terms, truncs, infos
 
     def metrics(self) -> dict[str, float]:
-        """The DESIGN section 5 metrics of the current episode so far."""
+        """The episode metrics so far (docs/environment.md#metrics)."""
         if self.swarm is None:
             raise RuntimeError("call reset() first")
         return self.swarm.metrics.summary()

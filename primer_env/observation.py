@@ -1,4 +1,4 @@
-"""Encoding of one drone's observation (DESIGN section 4), and the matching Gymnasium space.
+"""Encoding of one drone's observation (docs/design.md#the-observation), and the matching Gymnasium space.
 
 All entries are divided by the scales in :mod:`primer_env.core.trajectory` and clipped to
 ``[-1, 1]`` (a wild trajectory can exceed the scales; the raw values are in the infos/metrics).

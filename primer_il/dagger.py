@@ -1,6 +1,6 @@
 """DAgger: roll out the beta-mixture, label every decision state with the expert, retrain, repeat.
 
-Round ``r`` (DESIGN section 7):
+Round ``r`` (docs/training.md#what-a-round-does):
 
 1. ``beta_r`` from the schedule (linear by default: 1, 1 - 1/n, ..., 0 after ``beta_rounds``);
 2. fly ``episodes_per_round`` training episodes with the mixture; the expert labels *every*
@@ -72,20 +72,10 @@ class DaggerConfig:
             so new data is taken in at the full rate and a resumed run follows the same schedule).
         lr_min: the cosine schedule's final learning rate, in (0, lr].
         alpha: weight of the yaw term of the loss (the paper's 70).
-        pos_weight: weight of the position term (1: the paper's loss). With alpha applied, position
-            gets 1/alpha of yaw's weight, though both are scaled alike (the original code, which
-            never applied alpha, weighed them the same). On ``runs/mix4``'s 6,493 samples (90 % to
-            train, 40 epochs from scratch, the other 10 % held out; medians per control point),
-            weights 1 / 10 / 30 / 70 / 200 / 500 / 1500 gave position errors of
-            0.55 / 0.42 / 0.35 / 0.28 / 0.24 / 0.22 / 0.21 m, yaw errors of
-            0.141 / 0.140 / 0.133 / 0.129 / 0.121 / 0.127 / 0.140 rad and time errors of
-            0.18 / 0.17 / 0.17 / 0.14 / 0.12 / 0.14 / 0.15 s. In closed loop, a run with 200
-            and 10 validation episodes per round (``runs/mix5``) was no better than one with 1
-            (``runs/mix4``), but its ``policy.pt`` was picked by 10 noisy episodes; with 50
-            (``runs/mix6``) it flew better than the earlier shipped policy on unseen seeds, so
-            ``configs/dagger/default.yaml`` sets 200 since 2026-12-15; a second such run
-            (``runs/mix7``) was faster but less safe, so the gain is within the spread between
-            runs (docs/training/README.md). The dataclass default stays the paper's loss.
+        pos_weight: weight of the position term (1: the paper's loss, the dataclass default). With
+            alpha applied, position gets 1/alpha of yaw's weight though both are scaled alike;
+            the default config's 200 cuts the held-out position error from 0.55 to 0.24 m per
+            control point, and the yaw and time errors too (docs/design.md#the-student).
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
         eval_episodes: held-out episodes flown by the student after each round (0: none).
@@ -94,15 +84,12 @@ class DaggerConfig:
             student's rollouts and validation flights, so that a policy meant to fly with it is
             trained and picked on the states it visits with it (off: the shipped planner's default).
         refine: the selection's local search around the pick (:mod:`experts.refinement`) in the
-            student's rollouts and validation flights. Off by default: the shipped policy was
-            trained and picked without it (it was added afterwards, on top of that policy).
+            student's rollouts and validation flights. Off by default, as in the shipped planner.
         refit_epochs: after the last round, fit a fresh network (the run's initial weights and
             input normalization) once on every round's data for this many passes and write it
-            to ``refit.pt`` beside ``policy.pt`` (0: none). DAgger trains one network and one
-            optimizer on and on, each round restarting the learning-rate schedule on the same
-            weights; over 24 rounds that made the candidates worse round by round, while a
-            network fitted afresh on the same 24 rounds' data, with 40 passes, scored better than
-            any round (docs/results/checks/s26/regret.txt).
+            to ``refit.pt`` beside ``policy.pt`` (0: none). DAgger trains one network on and on,
+            each round restarting the schedule on the same weights; over long runs a fresh fit
+            on the same data scores better than any round.
     """
 
     rounds: int = 8

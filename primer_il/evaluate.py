@@ -267,18 +267,22 @@ def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
     return results, summarize(results)
 
 
+def config_from_args(args: list[str]) -> EvaluateConfig:
+    """The validated settings of ``python -m primer_il.evaluate ARGS`` (raises ``ConfigError`` or
+    ``ValueError`` naming a bad key or value)."""
+    _refuse_misplaced([k for k in _TOP_LEVEL if any(a.lstrip("+~").startswith(f"env.{k}=") for a in args)])
+    node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig)
+    return EvaluateConfig(
+        **{k: node[k] for k in node if k not in ("env", "weights")},
+        env=OmegaConf.to_container(node.env),
+        weights=WeightOverrides(**OmegaConf.to_container(node.weights)),
+    )
+
+
 def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     try:
-        _refuse_misplaced(
-            [k for k in _TOP_LEVEL if any(a.lstrip("+~").startswith(f"env.{k}=") for a in args)]
-        )
-        node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig)
-        cfg = EvaluateConfig(
-            **{k: node[k] for k in node if k not in ("env", "weights")},
-            env=OmegaConf.to_container(node.env),
-            weights=WeightOverrides(**OmegaConf.to_container(node.weights)),
-        )
+        cfg = config_from_args(args)
         results, summary = run(cfg)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.evaluate: error: {exc}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""Fly seeded episodes with a planner and summarize the DESIGN section 5 metrics."""
+"""Fly seeded episodes with a planner and summarize their metrics (docs/environment.md#metrics)."""
 
 from __future__ import annotations
 
@@ -92,7 +92,7 @@ def decision_states(
 def mean_travel_time(results: list[dict[str, float]]) -> float:
     """Mean travel time over the episodes in which every drone arrived (NaN when none did).
 
-    DESIGN section 5's travel time ends at the last arrival, which a collided or timed-out episode
+    The env's travel time ends at the last arrival, which a collided or timed-out episode
     never reaches: its elapsed time would count a crash at 2 s as a fast flight. The benchmark's
     tables and figures use this mean too."""
     arrived = [r["travel_time"] for r in results if r["all_arrived"]]

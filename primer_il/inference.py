@@ -12,8 +12,8 @@ nonzero (post-ReLU) activations, in either precision (the int8 one computed as `
 a forward of that one observation, bit for bit as measured). So a drone's candidates are what it
 would compute alone, on board: they do not depend on which other drones replan in the same step
 (torch's batched int8 forward chose one activation scale for the whole batch, which coupled
-them), and per drone this is faster than the batched forward at 1 to 32 drones
-(``docs/training/2026-12-19/int8_batched_vs_each.py``). :meth:`InferencePolicy.batched` keeps
+them), and per drone this is faster than the batched forward at 1 to 32 drones.
+:meth:`InferencePolicy.batched` keeps
 torch's batched forward, for comparison (nothing in flight or training calls it).
 
 With ``mirror`` the network also answers each observation reflected y -> -y (an exact symmetry of

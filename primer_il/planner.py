@@ -15,43 +15,26 @@ from primer_il.checkpoint import PRETRAINED_COMPANION
 from primer_il.inference import DEFAULT_PRECISION, InferencePolicy, Precision
 from primer_il.policy import StudentPolicy
 
-#: Default weight of the smoothing repair. On the single trefoil (shipped policy, 20 test seeds)
-#: it gave a mean cost of 28.1 against 62.6 without (travel 6.7 s against 8.9 s); weights 10-100
-#: were within 1 of each other when tried (with the originals offered beside the repairs).
+#: Default weight of the smoothing repair (:mod:`experts.smoothing`): without it the network's
+#: control-point error becomes jerk far over the limit near the goal and the drone creeps in;
+#: weights 10-100 fly alike.
 SMOOTHING = 30.0
 #: Whether the student also proposes its candidates for the reflected observation
-#: (:class:`~primer_il.inference.InferencePolicy`'s ``mirror``). Measured with the shipped policy,
-#: single trefoil, against the same planner without it (paired per seed, episodes both finished):
-#: 600 seeds from 1,000,000,000: -1.37 +- 0.50 of cost, travel 7.04 -> 6.73 s, 599 / 600 either
-#: way; 600 seeds from 2,300,000,000: -0.56 +- 0.28, 597 -> 599 / 600; see docs/training/README.md.
-#: It costs about 0.2 ms per replan (1.22 against 1.02 ms, ``python -m primer_il.bench latency``).
+#: (:class:`~primer_il.inference.InferencePolicy`'s ``mirror``): an exact symmetry of the
+#: problem, which lowers the cost and the travel time for about 0.2 ms per replan.
 MIRROR = True
-#: Whether the pick is refined by the selection's local search (:mod:`experts.refinement`: 8
-#: trials per round, 0.2 m of extra clearance from the predicted obstacles). Off until every
-#: benchmark suite has been flown with it. Measured with the shipped policy against the same
-#: planner without it, on fresh seeds under rules written first (docs/results/checks/s23):
-#: single trefoil 398 / 400 against 400 / 400, 0.43 s faster, paired cost -0.78 +- 0.36; 3 + 2
-#: exchange 591 / 600 against 588 / 600; 1 + 2 exchange 893 / 900 against 890 / 900; full step
-#: 1.78 / 2.68 / 3.01 ms per drone among 1 / 8 / 32 drones. With 32 trials per round it took
-#: 7.43 ms among 8 drones, over the 5 ms budget.
+#: Whether the pick is refined by the selection's local search (:mod:`experts.refinement`). Off:
+#: it flies faster but moved none of the benchmark's missed targets (docs/design.md#the-selection).
 REFINE = False
 #: Clearance (m) that the selection prefers around the predicted obstacles (``Repairs.clearance``:
 #: the pick with the obstacles' boxes grown by it when one is feasible so, else the ordinary
-#: pick). Part of the shipped planner since ``s27``, with :data:`COMPANIONS`. Alone, on the shipped
-#: policy and on fresh sets under a rule written first (docs/results/checks/s27), it did not make
-#: the planner measurably safer: 1,886 against 1,887 successes over 400 single trefoils and 600 +
-#: 900 exchanges, 0.06 s slower on the single trefoil. With the companion it is what the rule
-#: measured (the companion alone, clearance 0.1: 1,874 against 1,887).
+#: pick). Part of the shipped planner, with :data:`COMPANIONS`.
 CLEARANCE = 0.1
 #: Checkpoints of the networks whose candidates the shipped planner proposes beside the policy's
 #: (``StudentPlanner(companions=...)``): :data:`primer_il.checkpoint.PRETRAINED_COMPANION`, a
-#: network fitted afresh on 24 DAgger rounds' data (``dagger.refit_epochs=40``). Measured with
-#: :data:`CLEARANCE` against the shipped policy alone, on fresh sets under a rule written first
-#: (docs/results/checks/s27/rule.txt): 1,880 against 1,876 successes over 400 single trefoils and
-#: 600 + 900 exchanges, the single trefoil's paired cost -1.24 +- 0.36 (0.30 s faster), the
-#: exchanges 0.06-0.08 s faster. It costs about 0.65 ms more per replan with the clearance (two
-#: forwards, twice the candidates): 1.61-1.67 against 0.96-1.00 ms, ``python -m primer_il.bench
-#: latency --shipped`` against the policy alone, taking turns (2026-12-22).
+#: network fitted afresh on 24 DAgger rounds' data (``dagger.refit_epochs=40``). With
+#: :data:`CLEARANCE` the pair flies better than the policy alone (docs/planners.md), for about
+#: 0.65 ms more per replan.
 COMPANIONS: tuple[str, ...] = (str(PRETRAINED_COMPANION),)
 
 
@@ -62,37 +45,22 @@ class StudentPlanner:
     on its own observation, as on board); ``actions(env, obs, infos)`` picks each due drone's
     trajectory with :func:`experts.selection.select_checked` (a candidate, or a repaired
     candidate) and reports its compute time to the env: the forwards' time divided among the due
-    drones, plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone whose best
-    candidate collides with a predicted obstacle or drone, or exceeds a limit, gets no action: it
-    keeps flying its committed plan, as with an expert whose solve failed (in
+    drones, plus the drone's own selection. With ``keep_when_infeasible`` (the default) a drone
+    whose best candidate collides with a predicted obstacle or drone, or exceeds a limit, gets no
+    action: it keeps flying its committed plan, as with an expert whose solve failed (in
     ``latency_mode="measured"`` the attempt still costs its compute time; a drone already inside
-    an inflated box flies the least-penetrating candidate instead). Measured before the
-    selection's limit test was made rotation-invariant, on 100 seeded 3 + 2 exchanges
-    (``runs/mix2``): success 96 -> 97 %, travel 6.66 -> 6.47 s, translational violations
-    0.87 -> 0.59 % of the samples (a plan that starts above a limit, inherited from a violating
-    one, cannot get back under it at once, so one violating choice led to more); on the single
-    trefoil no difference beyond the closed loop's noise (mean cost 29.2 against 28.3 on 20
-    seeds, 29.4 against 29.6 on 50).
+    an inflated box flies the least-penetrating candidate instead). A plan that starts above a
+    limit cannot get back under it at once, so one violating choice would lead to more.
 
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
-    construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing`` is the weight
-    of the jerk repair applied to the candidates before the selection (:mod:`experts.smoothing`;
-    ``0`` leaves them as the network made them). ``retime`` and ``snap_to_goal`` (both on by
-    default) are the selection's other repairs (:mod:`experts.selection`): each candidate is also
-    offered retimed to its limits, and the candidates' end points are moved onto the goal;
-    ``shrink`` (off by default) also shrinks the copies that T_MAX cannot slow down enough.
-    ``refine`` (:data:`REFINE`, off) searches around the pick for a trajectory that scores lower
-    with the obstacles' boxes grown by 0.2 m and is as feasible (:mod:`experts.refinement`).
-    ``clearance`` (:data:`CLEARANCE`, m) makes the pick keep that much room from the predicted
-    obstacles where some candidate can (:class:`~experts.selection.Repairs`).
-    ``companions`` are further networks whose candidates are proposed beside ``policy``'s (each
-    with its mirrored ones), in one pool for the selection: students trained differently err
-    differently, and the selection keeps whichever candidate scores best.
-    ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's answers to the
-    reflected observation, reflected back (:mod:`primer_il.inference`). Measured
-    with ``runs/mix2/policy.pt`` against both off, single trefoil, 50 seeds (1,000,000,000..):
-    travel 7.80 -> 6.90 s, median cost 30.4 -> 28.7, 100 % success either way; 3 + 2 exchange
-    (``paper_multi``'s env, 50 seeds): success 94 -> 98 %, travel 6.78 -> 5.98 s.
+    construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing``,
+    ``retime``, ``snap_to_goal``, ``shrink``, ``refine`` and ``clearance`` are the selection's
+    repairs (:class:`~experts.selection.Repairs`, docs/design.md#the-selection; ``smoothing=0``
+    leaves the candidates as the network made them). ``companions`` are further networks whose
+    candidates are proposed beside ``policy``'s (each with its mirrored ones), in one pool for the
+    selection: students trained differently err differently, and the selection keeps whichever
+    candidate scores best. ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's
+    answers to the reflected observation, reflected back (:mod:`primer_il.inference`).
     """
 
     def __init__(

@@ -4,7 +4,7 @@
     obstacles (n_o x 33, mask) ─ LSTM(64) ─┼─ concat (139) ─ 4 x [Linear 1024, ReLU] ─ Linear ─ tanh
     agents    (n_a x 33, mask) ─ LSTM(64) ─┘                                          (K x 22)
 
-The slots of an observation are filled nearest first and padded after (DESIGN section 4), so a
+The slots of an observation are filled nearest first and padded after (docs/design.md#the-observation), so a
 slot set is a prefix of length ``mask.sum()``. Each LSTM runs over all slots and the feature is its
 output at the last filled slot (an LSTM is causal, so padding after it does not change that); a
 set with no filled slot gives a zero feature. Any number of slots is accepted, from 0 up.

@@ -18,7 +18,7 @@ bootstrap standard error.
 This is an offline measure of candidate quality: no flight, so neither the closed loop's noise
 (the final term's lottery, where the rare collisions fall) nor what a pick leads to is in it.
 Given PARM*'s label as a candidate, the shipped planner flies the single trefoil within noise of
-PARM* (docs/results/checks/s26), so the candidates are where the gap to the expert lies; this
+PARM*, so the candidates are where the gap to the expert lies (docs/training.md); this
 ranks policies on that in about a minute each, with standard errors of a few hundredths, where
 flights need hundreds of episodes per policy. Check a policy that it ranks well in flight too.
 """

@@ -1,8 +1,8 @@
 """The student's forward for one observation, compiled: the common case in flight (one drone due).
 
 At batch 1 a ``torch`` forward is dominated by fixed per-call costs: one ``nn.LSTM`` call, and per
-layer of the MLP a quantized (or float) matrix-vector product with its own set-up (about 40 us per
-layer on the machine of 2026-12-18, whatever its size). Two facts make a compiled forward cheaper:
+layer of the MLP a quantized (or float) matrix-vector product with its own set-up (tens of
+microseconds per layer, whatever its size). Two facts make a compiled forward cheaper:
 
 - the slot LSTMs run over the filled slots only (a handful), so a small loop beats the call;
 - the trained MLP's hidden activations are mostly exact zeros after the ReLU (87-98 % per layer

@@ -65,7 +65,7 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
         rounds = SummaryWriter(str(tb / ROUNDS_DIR))
         rounds.add_text("hparams", f"```yaml\n{cfg_yaml}\n```", 0)
         for h in run.state["history"]:
-            for tag, value in h.get("scalars", {}).items():  # runs from before 2026-12-19 have none
+            for tag, value in h.get("scalars", {}).items():  # older runs' records have none
                 rounds.add_scalar(tag, value, h["round"])
         if run.completed_rounds:
             _say(f"resuming {out_dir} after round {run.completed_rounds - 1}")

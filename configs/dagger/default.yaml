@@ -1,5 +1,5 @@
-# The default run, sized for a 2-core laptop (under 45 minutes: see docs/training/README.md for the
-# measured times; the shipped policy is runs/mix6's, trained with this config on one core).
+# The default run, sized for a 2-core laptop (28-44 minutes; the shipped policy was trained with
+# this config: docs/training.md).
 rounds: 12
 episodes_per_round: 12  # over 8 parallel envs, 2 per variant of mix=paper (the default mix)
 parallel_envs: 8

@@ -19,8 +19,8 @@ margin: 0.15            # m, localization bounds + prediction-fit error
 prediction_margin: 0.0  # m, obstacles only: the tracks' prediction error (see ExpertConfig)
 time_factor: 1.1        # PARM only
 fov_x_deg: 76.0
-fov_y_deg: null         # null: the FOV term's circular cone (DESIGN section 9); 47: the frustum's elliptic cone
-fov_samples: 29         # Simpson samples (odd; DESIGN section 9: about 28)
+fov_y_deg: null         # null: the FOV term's circular cone (docs/design.md); 47: the frustum's elliptic cone
+fov_samples: 29         # Simpson samples (odd; the original used 28)
 obstacle_samples: 2     # per segment, each swept over its share of the segment
 max_iter: 200
 max_cpu_time: 1.0       # s per IPOPT solve -> status "timeout"

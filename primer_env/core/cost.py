@@ -1,4 +1,4 @@
-"""The trajectory cost of the experts (DESIGN section 9), in NumPy.
+"""The trajectory cost of the experts (docs/design.md#the-experts-parm-and-parm), in NumPy.
 
     J = c_jerk * int |j|^2 + c_yaw * int yaw''^2 + c_final * |p(T) - G|^2 + c_time * T
         + c_fov * sum_i int f_i(t)^3 dt,        f_i = cos(fov_x / 2) - cos(angle to obstacle i)

@@ -1,4 +1,4 @@
-"""Episode metrics of DESIGN section 5 (one implementation for the env and the benchmark).
+"""Episode metrics, docs/environment.md#metrics (one implementation for the env and the benchmark).
 
 Sampled at every simulation step of one episode; nothing is carried across episodes (build a new
 :class:`EpisodeMetrics` per episode).

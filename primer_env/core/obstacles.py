@@ -1,4 +1,4 @@
-"""Box obstacles flying trefoil knots (DESIGN section 4), with exact positions at any time.
+"""Box obstacles flying trefoil knots (docs/environment.md#scenarios), with exact positions at any time.
 
 With ``tau = t / slower``::
 

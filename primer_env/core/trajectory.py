@@ -1,4 +1,4 @@
-"""The trajectory shared by the environment, the experts and the student (DESIGN section 3).
+"""The trajectory shared by the environment, the experts and the student (docs/design.md#the-trajectory).
 
 A trajectory is a pair of clamped uniform B-splines on one knot vector over ``[0, T]``: position of
 degree 3 and yaw of degree 2, both with :data:`NUM_SEG` segments (10 position and 9 yaw control

@@ -82,9 +82,16 @@ def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
     return written
 
 
+def reproducing_command(args: list[str]) -> str:
+    """The command that flies the same table: ``args`` without ``run_dir=``, which only says where
+    a run is stored (and is resumed from), so that a published table names no private folder."""
+    kept = [a for a in args if not a.startswith("run_dir=")]
+    return "python -m primer_il.benchmark " + " ".join(shlex.quote(a) for a in kept)
+
+
 def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
-    command = "python -m primer_il.benchmark " + " ".join(shlex.quote(a) for a in args)
+    command = reproducing_command(args)
     try:
         cfg = compose_config(args)
         out, result, published = run(cfg, command.strip())

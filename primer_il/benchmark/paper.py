@@ -1,4 +1,4 @@
-"""The paper's tables (DESIGN section 8), as data to print beside ours.
+"""The paper's tables (docs/benchmark.md), as data to print beside ours.
 
 The paper's machine was an i9-9900K with 16 threads; ours has 2 cores. Compute times are
 therefore compared as ratios measured in one run (the ``speed`` suite), not across tables.

@@ -5,7 +5,7 @@ Every suite takes the validated :class:`~primer_il.benchmark.config.SuiteSetting
 progress callback, and returns a :class:`SuiteResult`: the table rows, the per-episode records
 and the raw samples the figures are drawn from.
 
-Metric definitions are DESIGN section 5 (``env.metrics()``). Rates are given in percent. The
+Metric definitions: docs/environment.md#metrics (``env.metrics()``). Rates are given in percent. The
 "obstacle failure" of an episode is any drone-obstacle collision; its "dynamic failure" is any
 sample over the translational or yaw-rate limits. Compute times are the per-replan wall-clock
 times the planners reported to the env (one thread); a cell's figure is their median.
@@ -222,7 +222,7 @@ def _collisions(episodes: list[dict]) -> dict[str, float]:
 
 
 def _compute_ms(episodes: list[dict]) -> dict[str, float]:
-    """The median and the mean of a cell's per-replan compute times (DESIGN section 5), in ms."""
+    """The median and the mean of a cell's per-replan compute times, in ms."""
     times = [t for e in episodes for t in e["compute_times_ms"]]
     if not times:
         return {"compute_ms": 0.0, "compute_mean_ms": 0.0}

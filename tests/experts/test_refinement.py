@@ -130,7 +130,7 @@ def test_from_rest_the_search_finds_a_feasible_pick_where_the_retimed_copies_exc
     for seed in range(3):
         rough = _rough_copy(label.actions[0], -0.05, sigma=0.05, seed=seed)
         plain, refined, scores = _plain_and_refined(obs, rough)
-        assert not plain.feasible and scores.violation[0] > 0  # the hover of docs/results (s22)
+        assert not plain.feasible and scores.violation[0] > 0  # from rest, over a limit: a hover
         assert refined.feasible and scores.violation[1] == 0 and scores.collision[1] == 0
 
 

@@ -1,4 +1,4 @@
-"""``primer_env`` stands alone: it never imports torch or casadi (DESIGN section 2)."""
+"""``primer_env`` stands alone: it never imports torch or casadi (docs/design.md#packages)."""
 
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 # every episode), the planners' latency fixed as in training (0.15 s), 30 s limit.
 name: paper_single
 # Its target is a paired cost gap within 7 % of PARM*'s cost; with 20 seeds that gap's standard
-# error is itself 6-7 % of the cost (docs/results/checks/s22/rule.txt), so the full run flies 100.
+# error is itself 6-7 % of the cost, so the full run flies 100.
 seeds: 100
 env:
   scenario: single_trefoil

@@ -1,5 +1,5 @@
-"""Tests of ``primer_env.core.metrics`` (DESIGN section 5) and of the cost it evaluates
-(``primer_env.core.cost``, DESIGN section 9), on small hand-made sample streams.
+"""Tests of ``primer_env.core.metrics`` (docs/environment.md#metrics) and of the cost it evaluates
+(``primer_env.core.cost``, docs/design.md), on small hand-made sample streams.
 """
 
 import math

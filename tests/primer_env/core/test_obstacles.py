@@ -1,6 +1,6 @@
-"""Tests of ``primer_env.core.obstacles``: trefoil-knot box obstacles (DESIGN section 4).
+"""Tests of ``primer_env.core.obstacles``: trefoil-knot box obstacles (docs/environment.md#scenarios).
 
-Positions are compared with the DESIGN formula written out with ``math.sin``/``math.cos`` (and, for
+Positions are compared with the documented formula written out with ``math.sin``/``math.cos`` (and, for
 two parameter sets, with values worked out by hand), velocities with finite differences.
 """
 

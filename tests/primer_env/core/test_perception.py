@@ -1,7 +1,7 @@
 """Tests of ``primer_env.core.perception``: tracks, prediction, sharing, forgetting, oracle mode.
 
 Tracking mode is fed hand-made noiseless detections (static, constant-velocity, jumping), so the
-expected predictions are known exactly; oracle predictions are compared with the DESIGN trefoil
+expected predictions are known exactly; oracle predictions are compared with the documented trefoil
 formula written out here.
 """
 

@@ -2,7 +2,7 @@
 
 Expected values come from the FlatState the trajectory starts at, from hand-computed rotations of
 frame f, from the Cox-de Boor basis of :mod:`primer_env.core.bspline`, and from the action layout
-written down in DESIGN section 3.
+written down in docs/design.md#the-trajectory.
 """
 
 import math
