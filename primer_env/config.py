@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass, fields
 
 from primer_env.core.perception import PERCEPTION_MODES
+from primer_env.scenarios import SCENARIOS
 
 LATENCY_MODES = ("fixed", "measured")
 
@@ -109,8 +110,6 @@ class EnvConfig:
     reward_fov: float = 0.05
 
     def __post_init__(self) -> None:
-        from primer_env.scenarios import SCENARIOS  # the registry lives with the scenarios
-
         if self.scenario not in SCENARIOS:
             raise ValueError(f"scenario must be one of {sorted(SCENARIOS)}, got {self.scenario!r}")
         _positive(

@@ -17,14 +17,25 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
 from primer_env.core.obstacles import TrefoilObstacles
 
-if TYPE_CHECKING:
-    from primer_env.config import EnvConfig
+
+class SceneSettings(Protocol):
+    """The settings a scenario reads (:class:`primer_env.config.EnvConfig` has them all): this
+    module needs no import of the config, which validates its ``scenario`` against :data:`SCENARIOS`."""
+
+    scenario: str
+    num_drones: int | None
+    num_obstacles: int | None
+    radius: float
+    flight_height: float
+    obstacle_size: float
+    drone_size: float
+
 
 FloatArray = np.ndarray
 
@@ -42,7 +53,7 @@ class Scenario:
 DEFAULT_COUNTS = {"position_exchange": (3, 2), "single_trefoil": (1, 1), "random": (1, 2)}
 
 
-def counts(cfg: EnvConfig) -> tuple[int, int]:
+def counts(cfg: SceneSettings) -> tuple[int, int]:
     """Number of drones and obstacles for ``cfg`` (the scenario's defaults where unset)."""
     nd, no = DEFAULT_COUNTS[cfg.scenario]
     nd = nd if cfg.num_drones is None else cfg.num_drones
@@ -65,7 +76,7 @@ def _trefoils(rng: np.random.Generator, centers: FloatArray, size: float) -> Tre
     )
 
 
-def position_exchange(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
+def position_exchange(cfg: SceneSettings, rng: np.random.Generator) -> Scenario:
     nd, no = counts(cfg)
     ang = 2.0 * np.pi * np.arange(nd) / nd
     ring = np.stack([np.cos(ang), np.sin(ang), np.zeros(nd)], axis=1) * cfg.radius
@@ -81,7 +92,7 @@ def position_exchange(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
     )
 
 
-def single_trefoil(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
+def single_trefoil(cfg: SceneSettings, rng: np.random.Generator) -> Scenario:
     counts(cfg)
     h = cfg.flight_height
     start, goal = np.array([[-3.0, -3.0, h]]), np.array([[3.0, 3.0, h]])
@@ -89,7 +100,7 @@ def single_trefoil(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
     return Scenario(start, np.array([np.pi / 4]), goal, _trefoils(rng, center, cfg.obstacle_size))
 
 
-def random_training(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
+def random_training(cfg: SceneSettings, rng: np.random.Generator) -> Scenario:
     nd, no = counts(cfg)
     h = cfg.flight_height
     for _ in range(1000):
@@ -109,7 +120,7 @@ def random_training(cfg: EnvConfig, rng: np.random.Generator) -> Scenario:
     raise RuntimeError("could not place a collision-free random start in 1000 tries")
 
 
-def _clear_start(starts: FloatArray, obstacles: TrefoilObstacles, cfg: EnvConfig) -> bool:
+def _clear_start(starts: FloatArray, obstacles: TrefoilObstacles, cfg: SceneSettings) -> bool:
     """Drones at least 1 m apart and 1 m from every obstacle's whole knot bounding box."""
     if len(starts) > 1:
         gaps = np.linalg.norm(starts[:, None] - starts[None], axis=-1)
@@ -123,7 +134,7 @@ def _clear_start(starts: FloatArray, obstacles: TrefoilObstacles, cfg: EnvConfig
     return not inside.any()
 
 
-SCENARIOS: dict[str, Callable[[EnvConfig, np.random.Generator], Scenario]] = {
+SCENARIOS: dict[str, Callable[[SceneSettings, np.random.Generator], Scenario]] = {
     "position_exchange": position_exchange,
     "single_trefoil": single_trefoil,
     "random": random_training,

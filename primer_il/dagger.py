@@ -55,7 +55,8 @@ SEED_STRIDE = 100_000
 
 @dataclass
 class DaggerConfig:
-    """The DAgger loop.
+    """The DAgger loop. The defaults are the default run's (``configs/dagger/default.yaml``, which
+    a test holds equal to them).
 
     Args:
         rounds: number of rounds (each: rollouts, labels, retraining, evaluation, checkpoint).
@@ -72,9 +73,9 @@ class DaggerConfig:
             so new data is taken in at the full rate and a resumed run follows the same schedule).
         lr_min: the cosine schedule's final learning rate, in (0, lr].
         alpha: weight of the yaw term of the loss (the paper's 70).
-        pos_weight: weight of the position term (1: the paper's loss, the dataclass default). With
+        pos_weight: weight of the position term (1: the paper's loss). With
             alpha applied, position gets 1/alpha of yaw's weight though both are scaled alike;
-            the default config's 200 cuts the held-out position error from 0.55 to 0.24 m per
+            the default 200 cuts the held-out position error from 0.55 to 0.24 m per
             control point, and the yaw and time errors too (docs/design.md#the-student).
         mirror_prob: probability that a training sample is reflected y -> -y (an exact symmetry
             of the problem, :mod:`primer_il.augment`); 0 disables it.
@@ -92,22 +93,22 @@ class DaggerConfig:
             on the same data scores better than any round.
     """
 
-    rounds: int = 8
-    episodes_per_round: int = 40
+    rounds: int = 12
+    episodes_per_round: int = 12
     parallel_envs: int = 8
     beta_schedule: str = "linear"
     beta_rounds: int = 4
     beta_decay: float = 0.5
-    epochs: int = 10
-    batch_size: int = 256
+    epochs: int = 20
+    batch_size: int = 64
     lr: float = 1e-3
-    lr_schedule: str = "constant"
+    lr_schedule: str = "cosine"
     lr_min: float = 1e-5
     weight_decay: float = 0.0
     alpha: float = 70.0
-    pos_weight: float = 1.0
+    pos_weight: float = 200.0
     mirror_prob: float = 0.5
-    eval_episodes: int = 20
+    eval_episodes: int = 50
     eval_seed: int = 1_000_000_000
     shrink: bool = False
     refine: bool = False

@@ -45,9 +45,10 @@ from primer_env.observation import OBS_KEYS, OWN_DIM, SLOT_DIM
 from primer_il.checkpoint import PRETRAINED, load_policy
 from primer_il.dataset import atomic_write_bytes, sha256
 from primer_il.overrides import ConfigError, compose_checked
+from primer_il.paths import config_dir
 from primer_il.policy import StudentPolicy
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+CONFIG_DIR = str(config_dir())
 FORMATS = ("torchscript", "onnx")
 #: The exported file's input names, in the order of its ``forward`` arguments.
 INPUT_NAMES: tuple[str, ...] = OBS_KEYS

@@ -140,7 +140,7 @@ def summary_line(name: str, r: Regret, first: tuple[str, Regret] | None = None) 
 
 
 def main(argv: list[str] | None = None) -> None:
-    from primer_il.evaluate import build_planner
+    from primer_il.planners import build_planner
 
     parser = argparse.ArgumentParser(prog="primer_il.regret", description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", help="a training run directory (its shards/ are the states)")

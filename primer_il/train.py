@@ -34,8 +34,9 @@ from primer_il.dagger import DaggerRun, TrainSettings
 from primer_il.dataset import CorruptShardError
 from primer_il.executors import ExecutorConfig, make_executor
 from primer_il.overrides import ConfigError, preflight
+from primer_il.paths import config_dir
 
-CONFIG_DIR = str(Path(__file__).resolve().parent.parent / "configs")
+CONFIG_DIR = str(config_dir())
 #: Writes to ``train.log`` only (configs/train.yaml): the console gets the same lines from tqdm,
 #: which keeps them clear of the progress bars.
 _LOG = logging.getLogger("primer_il.train")  # not __main__ under python -m

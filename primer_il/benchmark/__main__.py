@@ -26,13 +26,13 @@ from omegaconf import OmegaConf
 from tqdm import tqdm
 
 from primer_il.benchmark import figures, report, video
-from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, settings
+from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, env_kwargs, settings, student_config
 from primer_il.benchmark.episodes import EpisodeLog, check_flown_with, flown_with
-from primer_il.benchmark.suites import SUITES, SuiteResult, env_kwargs, student_options
+from primer_il.benchmark.suites import SUITES, SuiteResult
 from primer_il.overrides import ConfigError, compose_checked
+from primer_il.paths import config_dir, results_dir
 
-ROOT = Path(__file__).resolve().parents[2]
-CONFIG_DIR = str(ROOT / "configs" / "benchmark")
+CONFIG_DIR = str(config_dir() / "benchmark")
 
 
 def compose_config(args: list[str]) -> BenchmarkConfig:
@@ -60,7 +60,7 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult, bool]:
     written = _figures(s, result, out)
     report.write(out, s, result, command, written)
     if s.publish:
-        report.publish(out, ROOT / "docs" / "results" / s.name)
+        report.publish(out, results_dir() / s.name)
     return out, result, s.publish
 
 
@@ -72,11 +72,11 @@ def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
     else:
         written = figures.speed_figure(result, out)
     if s.video:
-        from primer_il.evaluate import build_planner
+        from primer_il.planners import build_planner
 
         cell = s.cells[-1]  # the largest environment of the suite
         fields = {k: v for k, v in cell.items() if k != "label"}
-        planner = build_planner("primer", 6, s.checkpoint, s.precision, **student_options(s))
+        planner = build_planner(student_config(s))
         video.record(planner, env_kwargs(s.env, **fields), s.seeds[0], out / "exchange.gif")
         written.append(str(out / "exchange.gif"))
     return written
@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> None:
     print(report.markdown_table(report.main_columns(result), result.rows))
     for title, table in report.further_tables(result):
         print(f"\n{title}:\n{table}")
-    print(f"wrote {out}/results.md" + (f" and docs/results/{cfg.suite.name}/" if published else ""))
+    print(f"wrote {out}/results.md" + (f" and {results_dir() / cfg.suite.name}/" if published else ""))
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ from typing import Any
 
 from primer_env.config import EnvConfig
 from primer_il.inference import DEFAULT_PRECISION, PRECISIONS
+from primer_il.paths import results_dir
+from primer_il.planners import PlannerConfig
 
 #: Episodes per cell of a full run, where the suite file sets none (the issue asks for at least 20).
 DEFAULT_SEEDS = 20
@@ -81,8 +83,9 @@ class BenchmarkConfig:
         seed: the first episode seed.
         run_dir: the output directory; an existing one is resumed (its finished episodes are kept).
         output_root: where new runs go (``<root>/<suite>/<date-time>/``).
-        publish: copy the results to ``docs/results/<suite>/`` (default: yes for a full run, no
-            for a ``quick`` one, so that a smoke run never replaces the published tables).
+        publish: copy the results to the checkout's ``docs/results/<suite>/`` (default: yes for a
+            full run in a checkout, no for a ``quick`` one, so that a smoke run never replaces the
+            published tables, and no from an installed wheel, which has no such folder).
     """
 
     suite: SuiteSchema = field(default_factory=SuiteSchema)
@@ -180,9 +183,15 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
     number = isinstance(clearance, int | float) and not isinstance(clearance, bool)
     if clearance is not None and not (number and 0 <= clearance < float("inf")):
         raise ValueError(f"clearance must be a finite number >= 0, got {clearance!r}")
-    publish = not quick if data["publish"] is None else data["publish"]
+    checkout = results_dir() is not None
+    publish = not quick and checkout if data["publish"] is None else data["publish"]
     if not isinstance(publish, bool):
         raise ValueError(f"publish must be true or false, got {publish!r}")
+    if publish and not checkout:
+        raise ValueError(
+            "publish=true copies the tables to a checkout's docs/results/, and this package runs from "
+            "an installed wheel; leave publish unset (the results stay in the run directory)"
+        )
     env = dict(suite["env"])
     EnvConfig(**env)  # a bad env field fails here, named by EnvConfig
     cells = [dict(c) for c in suite["cells"]]
@@ -221,3 +230,25 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         quick=quick,
         publish=publish,
     )
+
+
+def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
+    """Validated env keyword arguments (raises ``ValueError`` naming a bad field)."""
+    return dataclasses.asdict(EnvConfig(**{**base, **fields}))
+
+
+def student_options(s: SuiteSettings) -> dict[str, Any]:
+    """The student's companions (checkpoint paths) and clearance as the suite flies them: the
+    settings' where given, else the shipped planner's (:data:`primer_il.planner.COMPANIONS`,
+    :data:`~primer_il.planner.CLEARANCE`)."""
+    from primer_il.planner import CLEARANCE, COMPANIONS
+
+    return {
+        "companions": list(COMPANIONS if s.companions is None else s.companions),
+        "clearance": CLEARANCE if s.clearance is None else s.clearance,
+    }
+
+
+def student_config(s: SuiteSettings) -> PlannerConfig:
+    """The student as the suite flies it (:func:`primer_il.planners.build_planner` builds it)."""
+    return PlannerConfig(name="primer", checkpoint=s.checkpoint, precision=s.precision, **student_options(s))

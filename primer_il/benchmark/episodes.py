@@ -22,6 +22,9 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from primer_il.benchmark.config import env_kwargs, student_options
+from primer_il.planners import expert_config
+
 if TYPE_CHECKING:
     from primer_il.benchmark.config import SuiteSettings
 
@@ -33,9 +36,7 @@ _NOT_FLOWN = ("seeds", "seed", "video", "quick", "publish")
 
 def flown_with(s: SuiteSettings) -> dict[str, Any]:
     """What the episodes of a run depend on besides their cell key and seed (JSON-ready)."""
-    from primer_il.benchmark.suites import env_kwargs, student_options
     from primer_il.checkpoint import PRETRAINED
-    from primer_il.evaluate import expert_config
 
     def digest(path: Path) -> str | None:
         return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None

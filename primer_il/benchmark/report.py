@@ -11,9 +11,9 @@ from pathlib import Path
 from typing import Any
 
 from primer_il import jsonfile
-from primer_il.benchmark.config import SuiteSettings
+from primer_il.benchmark.config import SuiteSettings, student_options
 from primer_il.benchmark.paper import PAPER_MULTI, PAPER_SINGLE, PAPER_SPEEDUP
-from primer_il.benchmark.suites import SuiteResult, student_options
+from primer_il.benchmark.suites import SuiteResult
 
 ROOT = Path(__file__).resolve().parents[2]
 

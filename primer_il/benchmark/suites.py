@@ -13,7 +13,6 @@ times the planners reported to the env (one thread); a cell's figure is their me
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections import Counter
 from collections.abc import Callable
@@ -24,14 +23,13 @@ import numpy as np
 import torch
 
 import primer_env
-from primer_env.config import EnvConfig
 from primer_env.core.metrics import STALE_TRACK_AGE
-from primer_il.benchmark.config import PlannerSpec, SuiteSettings
+from primer_il.benchmark.config import PlannerSpec, SuiteSettings, env_kwargs, student_config
 from primer_il.benchmark.episodes import EpisodeLog
 from primer_il.benchmark.intervals import wilson_interval
 from primer_il.compare import TERMS, paired
-from primer_il.evaluate import build_planner
 from primer_il.evaluation import decision_states, fly, mean_travel_time
+from primer_il.planners import build_planner
 
 Progress = Callable[[str], None]
 
@@ -78,31 +76,14 @@ class SuiteResult:
     tables: dict[str, list[str]] = field(default_factory=dict)
 
 
-def env_kwargs(base: dict[str, Any], **fields: Any) -> dict[str, Any]:
-    """Validated env keyword arguments (raises ``ValueError`` naming a bad field)."""
-    return dataclasses.asdict(EnvConfig(**{**base, **fields}))
-
-
-def student_options(s: SuiteSettings) -> dict[str, Any]:
-    """The student's companions (checkpoint paths) and clearance as the suite flies them: the
-    settings' where given, else the shipped planner's (:data:`primer_il.planner.COMPANIONS`,
-    :data:`~primer_il.planner.CLEARANCE`)."""
-    from primer_il.planner import CLEARANCE, COMPANIONS
-
-    return {
-        "companions": list(COMPANIONS if s.companions is None else s.companions),
-        "clearance": CLEARANCE if s.clearance is None else s.clearance,
-    }
-
-
 def fly_cell(
     log: EpisodeLog, key: str, spec: PlannerSpec, s: SuiteSettings, env_fields: dict, progress: Progress
 ) -> list[dict[str, Any]]:
     """The episodes of one (environment, planner) cell, flying only those not in ``log``."""
     todo = [seed for seed in s.seeds if log.get(key, seed) is None]
     if todo:
-        options = student_options(s) if spec.name == "primer" else {}
-        planner = build_planner(spec.name, spec.trajs, s.checkpoint, s.precision, **options)
+        config = student_config(s) if spec.name == "primer" else spec.name
+        planner = build_planner(config, num_trajs=spec.trajs)
 
         statuses = getattr(planner, "solve_statuses", None)  # an expert's IPOPT runs by status
 
@@ -313,12 +294,12 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     alike and the ratio holds; timed one after the other, a drift between the phases moved it.
     The student is run once untimed before it is timed on each observation (see below)."""
     torch.set_num_threads(1)
-    student = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision, **student_options(s))
+    student = build_planner(student_config(s))
     # Decision states of PRIMER-flown episodes of the suite's scenario.
     state_seeds: list[int] = []
     observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student, state_seeds)
     student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
-    experts = {trajs: build_planner("parm_star", trajs).expert for trajs in s.expert_trajs}
+    experts = {trajs: build_planner("parm_star", num_trajs=trajs).expert for trajs in s.expert_trajs}
     for expert in experts.values():
         expert.solve(observations[0])  # builds the NLPs (once per problem shape)
     student_ms: list[float] = []
@@ -375,7 +356,7 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
     submitted plan. A collision does not end the episode here: it would cut the timing short to
     the crowded first seconds (the 8-drone exchange of seed 3,000,000,000 hits an obstacle at
     3.3 s), and the figure would depend on when it happened."""
-    planner = build_planner("primer", checkpoint=s.checkpoint, precision=s.precision, **student_options(s))
+    planner = build_planner(student_config(s))
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
               "radius": _radius(s, n), "max_time": s.swarm_time,
               "terminate_on_collision": False}  # fmt: skip

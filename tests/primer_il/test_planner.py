@@ -11,8 +11,8 @@ from experts.expert import Expert
 from experts.refinement import Refinement
 from experts.selection import Repairs, evaluate, select_checked
 from primer_env.core.cost import CostWeights
-from primer_il.evaluate import EvaluateConfig, WeightOverrides, make_planner
 from primer_il.planner import CLEARANCE, SMOOTHING, StudentPlanner
+from primer_il.planners import PlannerConfig, WeightOverrides, build_planner
 from primer_il.policy import StudentPolicy
 
 CFG = ExpertConfig(variant="parm_star", num_trajs=1)
@@ -85,46 +85,46 @@ def test_a_drone_already_inside_an_inflated_box_flies_the_way_out(scene, policy)
     assert planner.choose(inside, label.actions) is not None
 
 
-def test_the_repairs_reach_the_planner_from_evaluate():
-    assert make_planner(EvaluateConfig()).repairs == Repairs(SMOOTHING, True, True, clearance=CLEARANCE)
-    off = make_planner(EvaluateConfig(retime=False, snap_to_goal=False, smoothing=0.0, clearance=0.0))
+def test_the_repairs_reach_the_planner_from_its_config():
+    assert build_planner(PlannerConfig()).repairs == Repairs(SMOOTHING, True, True, clearance=CLEARANCE)
+    off = build_planner(PlannerConfig(retime=False, snap_to_goal=False, smoothing=0.0, clearance=0.0))
     assert off.repairs == Repairs(0.0, False, False)
-    refined = make_planner(EvaluateConfig(refine=True, shrink=True, clearance=0.0))
+    refined = build_planner(PlannerConfig(refine=True, shrink=True, clearance=0.0))
     assert refined.repairs == Repairs(SMOOTHING, True, True, True, Refinement())
-    roomy = make_planner(EvaluateConfig(clearance=0.1))
+    roomy = build_planner(PlannerConfig(clearance=0.1))
     assert roomy.repairs == Repairs(SMOOTHING, True, True, clearance=0.1)
 
 
 def test_weight_overrides_reach_the_selection_and_the_experts():
-    student = make_planner(EvaluateConfig(weights=WeightOverrides(time=4.0)))
+    student = build_planner(PlannerConfig(weights=WeightOverrides(time=4.0)))
     assert student.selection_config.weights == CostWeights(time=4.0)
-    assert make_planner(EvaluateConfig()).selection_config is None  # the selection's own default
-    expert = make_planner(EvaluateConfig(planner="parm_star", weights=WeightOverrides(time=4.0, fov=50.0)))
+    assert build_planner(PlannerConfig()).selection_config is None  # the selection's own default
+    expert = build_planner(PlannerConfig(name="parm_star", weights=WeightOverrides(time=4.0, fov=50.0)))
     assert expert.expert.cfg.weights == CostWeights(time=4.0, fov=50.0)
 
 
-def test_the_mirror_option_reaches_the_network_from_evaluate():
-    assert make_planner(EvaluateConfig()).network.mirror is True  # what flies by default
-    assert make_planner(EvaluateConfig(mirror=False)).network.mirror is False
+def test_the_mirror_option_reaches_the_network_from_its_config():
+    assert build_planner(PlannerConfig()).network.mirror is True  # what flies by default
+    assert build_planner(PlannerConfig(mirror=False)).network.mirror is False
 
 
 def test_the_elliptic_fov_term_reaches_the_selection_and_the_experts():
-    assert make_planner(EvaluateConfig()).selection_config is None  # the selection's default: circular
-    student = make_planner(EvaluateConfig(fov_y_deg=47.0))
+    assert build_planner(PlannerConfig()).selection_config is None  # the selection's default: circular
+    student = build_planner(PlannerConfig(fov_y_deg=47.0))
     assert student.selection_config.fov_y_deg == 47.0
     assert student.selection_config.prediction_margin == ExpertConfig().prediction_margin
-    expert = make_planner(EvaluateConfig(planner="parm_star", fov_y_deg=47.0))
+    expert = build_planner(PlannerConfig(name="parm_star", fov_y_deg=47.0))
     assert expert.expert.cfg.fov_y_deg == 47.0
-    assert make_planner(EvaluateConfig(planner="parm")).expert.cfg.fov_y_deg is None
+    assert build_planner(PlannerConfig(name="parm")).expert.cfg.fov_y_deg is None
     with pytest.raises(ValueError, match="fov_y_deg"):
-        make_planner(EvaluateConfig(fov_y_deg=200.0))
+        build_planner(PlannerConfig(fov_y_deg=200.0))
 
 
 def test_a_prediction_margin_reaches_the_selection_and_the_experts():
-    student = make_planner(EvaluateConfig(prediction_margin=0.0))
+    student = build_planner(PlannerConfig(prediction_margin=0.0))
     assert student.selection_config.prediction_margin == 0.0
     assert student.selection_config.weights == CostWeights()  # the other settings keep their defaults
-    expert = make_planner(EvaluateConfig(planner="parm_star", prediction_margin=0.3))
+    expert = build_planner(PlannerConfig(name="parm_star", prediction_margin=0.3))
     assert expert.expert.cfg.prediction_margin == 0.3
     assert expert.expert.cfg.margin == 0.15  # the yaml's, untouched
 
@@ -144,9 +144,9 @@ def test_companions_add_their_candidates_after_the_main_networks(scene, policy, 
     np.testing.assert_array_equal(both[:, k:], StudentPlanner(other, CFG).propose([obs["drone_0"]]))
     path = tmp_path / "other.pt"
     checkpoint.save(path, other)
-    loaded = make_planner(EvaluateConfig(companions=[str(path)]))
+    loaded = build_planner(PlannerConfig(companions=[str(path)]))
     assert len(loaded.networks) == 2
-    assert len(make_planner(EvaluateConfig()).networks) == 2  # planner.COMPANIONS: the shipped one
-    assert len(make_planner(EvaluateConfig(companions=[])).networks) == 1
+    assert len(build_planner(PlannerConfig()).networks) == 2  # planner.COMPANIONS: the shipped one
+    assert len(build_planner(PlannerConfig(companions=[])).networks) == 1
     with pytest.raises(FileNotFoundError, match=r"missing\.pt"):
-        make_planner(EvaluateConfig(companions=[str(tmp_path / "missing.pt")]))
+        build_planner(PlannerConfig(companions=[str(tmp_path / "missing.pt")]))

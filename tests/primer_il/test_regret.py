@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from primer_il.evaluate import build_planner
+from primer_il.planners import build_planner
 from primer_il.regret import load_states, main, regret
 
 

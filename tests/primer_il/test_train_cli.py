@@ -100,7 +100,7 @@ def test_resume_needs_a_run_directory(tmp_path):
 def test_evaluate_reports_a_missing_checkpoint(tmp_path):
     missing = tmp_path / "nope.pt"
     proc = subprocess.run(
-        [sys.executable, "-m", "primer_il.evaluate", f"checkpoint={missing}", "episodes=1"],
+        [sys.executable, "-m", "primer_il.evaluate", f"planner.checkpoint={missing}", "episodes=1"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert proc.returncode == 2
@@ -113,7 +113,7 @@ def test_evaluate_flies_the_trained_policy(tiny_run, tmp_path):
     run, _ = tiny_run
     out = tmp_path / "eval.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "primer_il.evaluate", f"checkpoint={run / 'policy.pt'}", "episodes=1",
+        [sys.executable, "-m", "primer_il.evaluate", f"planner.checkpoint={run / 'policy.pt'}", "episodes=1",
          "env.max_time=2", f"output={out}"],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip

@@ -12,7 +12,7 @@ def test_the_cosine_schedule_runs_from_lr_to_lr_min():
     assert cfg.lr_at(0.0) == pytest.approx(1e-3)
     assert cfg.lr_at(0.5) == pytest.approx(0.5 * (1e-3 + 1e-5))
     assert cfg.lr_at(1.0) == pytest.approx(1e-5)
-    assert DaggerConfig(lr=1e-3).lr_at(0.7) == 1e-3  # constant by default
+    assert DaggerConfig(lr=1e-3, lr_schedule="constant").lr_at(0.7) == 1e-3
 
 
 def test_fit_sets_the_learning_rate_before_every_step():
