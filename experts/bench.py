@@ -176,7 +176,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenes", type=int, default=50)
     parser.add_argument("--flights", type=int, default=20, help="seeds per flight case (0: skip)")
-    parser.add_argument("--out", default="docs/results/experts/README.md")
+    parser.add_argument("--out", default=None, help="also write the tables to this file")
     args = parser.parse_args(argv)
     if args.scenes < 1 or args.flights < 0:
         parser.error("--scenes must be >= 1 and --flights >= 0")
@@ -185,10 +185,11 @@ def main(argv: list[str] | None = None) -> None:
     flights = bench_flights(args.flights) if args.flights else []
     text = to_markdown(solves, flights, args.scenes)
     print(text)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    print(f"written to {out}")
+    if args.out:
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text)
+        print(f"written to {out}")
 
 
 if __name__ == "__main__":

@@ -2,19 +2,41 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from collections.abc import Collection
+from dataclasses import dataclass, field, fields, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from primer_env.core.camera import GRAVITY
 from primer_env.core.cost import CostWeights
 from primer_env.core.metrics import DynamicLimits
+from primer_env.core.vehicle import CAMERA, DRONE_SIZE
+
+if TYPE_CHECKING:
+    from primer_env.config import EnvConfig
 
 #: m/s^2: the vertical acceleration stays above -MAX_DOWN_ACC, so the thrust never drops below
 #: 20 % of hover thrust (a multirotor cannot pull down). The expert's NLP and the selection hold it.
 MAX_DOWN_ACC = 0.8 * GRAVITY
 
 VARIANTS = ("parm", "parm_star")
+#: The expert's fields that are the drone's physical settings, and the env fields they mirror.
+PHYSICAL = {
+    "fov_x_deg": "fov_x_deg",
+    "fov_y_deg": "fov_y_deg",
+    "drone_size": "drone_size",
+    "limits.v": "v_max",
+    "limits.a": "a_max",
+    "limits.j": "j_max",
+    "limits.yaw_rate": "yaw_rate_max",
+}
+
+
+def _get(config: object, dotted: str) -> float:
+    for part in dotted.split("."):
+        config = getattr(config, part)
+    return config  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -28,9 +50,9 @@ class ExpertConfig:
             many initial guesses are solved.
         extra_guesses: further guesses tried (in rank order) when some of those fail.
         weights: the cost weights (jerk, yaw, fov, final, time).
-        limits: per-axis v, a, j and yaw-rate limits.
+        limits: per-axis v, a, j and yaw-rate limits (the drone's: :mod:`primer_env.core.vehicle`).
         planning_radius: control points stay within this distance of the start (m).
-        drone_size: full edge of the drone's box (m).
+        drone_size: full edge of the drone's box (m; the drone's).
         margin: extra inflation of every obstacle and drone box (m): the localization-error bounds
             of both sides plus the error of the observation's fitted predictions.
         prediction_margin: further inflation of the obstacles' boxes only (m): room for what the
@@ -40,14 +62,13 @@ class ExpertConfig:
             exactly and need only ``margin``. ``0`` (the default): 0.05 and 0.1 m did not make
             the student's exchanges measurably safer.
         time_factor: PARM's total time as a multiple of the double-integrator minimum time.
-        fov_x_deg: the camera's horizontal field of view (the FOV cost's cone).
-        fov_y_deg: the camera's vertical field of view, or ``None`` (the default). ``None`` gives
-            the paper's circular cone of half-angle ``fov_x / 2``, which leaves the
-            vertical field unused (as the original code did): an obstacle 30 deg above the
-            camera axis counts as in view although the 76 x 47 deg frustum misses it. A value
-            gives the elliptic cone inscribed in the ``fov_x`` by ``fov_y`` frustum
-            (:func:`primer_env.core.cost.fov_stretch`): inside it means inside the frustum, and a
-            centred obstacle pays the same as with the circular cone.
+        fov_x_deg / fov_y_deg: the camera's horizontal and vertical fields of view (the drone's).
+        elliptic_fov: measure the FOV term in the elliptic cone inscribed in the ``fov_x`` by
+            ``fov_y`` frustum (:func:`primer_env.core.cost.fov_stretch`: inside it means inside the
+            frustum, and a centred obstacle pays the same). Off by default: the paper's circular
+            cone of half-angle ``fov_x / 2``, which leaves the vertical field unused (as the
+            original code did), so an obstacle 30 deg above the axis counts as in view although
+            the 76 x 47 deg frustum misses it.
         fov_samples: Simpson samples of the FOV integral (odd, >= 3). 29: with 15, IPOPT found
             paths whose FOV term was low at the samples and high between them.
         obstacle_samples: obstacle positions per segment in the separation constraints (each
@@ -62,12 +83,13 @@ class ExpertConfig:
     weights: CostWeights = field(default_factory=CostWeights)
     limits: DynamicLimits = field(default_factory=DynamicLimits)
     planning_radius: float = 10.0
-    drone_size: float = 0.2
+    drone_size: float = DRONE_SIZE
     margin: float = 0.15
     prediction_margin: float = 0.0
     time_factor: float = 1.1
-    fov_x_deg: float = 76.0
-    fov_y_deg: float | None = None
+    fov_x_deg: float = CAMERA.fov_x_deg
+    fov_y_deg: float = CAMERA.fov_y_deg
+    elliptic_fov: bool = False
     fov_samples: int = 29
     obstacle_samples: int = 2
     max_iter: int = 200
@@ -94,18 +116,39 @@ class ExpertConfig:
             )
         if not 0.0 < self.fov_x_deg < 180.0:
             raise ValueError(f"fov_x_deg must be in (0, 180) degrees, got {self.fov_x_deg}")
-        if self.fov_y_deg is not None and not (
-            isinstance(self.fov_y_deg, (int, float))
-            and not isinstance(self.fov_y_deg, bool)
-            and 0.0 < self.fov_y_deg < 180.0
-        ):
-            raise ValueError(f"fov_y_deg must be None or in (0, 180) degrees, got {self.fov_y_deg!r}")
+        if not 0.0 < self.fov_y_deg < 180.0:
+            raise ValueError(f"fov_y_deg must be in (0, 180) degrees, got {self.fov_y_deg}")
+        if not isinstance(self.elliptic_fov, bool):
+            raise ValueError(f"elliptic_fov must be true or false, got {self.elliptic_fov!r}")
         if self.fov_samples < 3 or self.fov_samples % 2 == 0:
             raise ValueError(f"fov_samples must be odd and >= 3 (Simpson's rule), got {self.fov_samples}")
         if not isinstance(self.extra_guesses, int) or self.extra_guesses < 0:
             raise ValueError(f"extra_guesses must be an integer >= 0, got {self.extra_guesses!r}")
         if self.obstacle_samples < 1 or self.max_iter < 1:
             raise ValueError("obstacle_samples and max_iter must be >= 1")
+
+    @property
+    def fov_cone_y(self) -> float | None:
+        """The vertical field of the FOV term's cone: ``fov_y_deg`` for the elliptic cone, ``None``
+        for the circular one."""
+        return self.fov_y_deg if self.elliptic_fov else None
+
+    def physical_mismatches(self, env: EnvConfig) -> dict[str, tuple[float, float]]:
+        """The drone's settings (:data:`PHYSICAL`) in which this config differs from ``env``'s:
+        ``{expert field: (this value, env value)}``."""
+        return {
+            name: (mine, theirs)
+            for name, env_name in PHYSICAL.items()
+            if (mine := _get(self, name)) != (theirs := getattr(env, env_name))
+        }
+
+    def for_env(self, env: EnvConfig, keep: Collection[str] = ()) -> ExpertConfig:
+        """This config with ``env``'s camera, limits and drone size, except the fields in ``keep``
+        (``"fov_x_deg"``, ``"limits.v"``, ...: explicit overrides)."""
+        taken = {name: getattr(env, PHYSICAL[name]) for name in PHYSICAL if name not in keep}
+        limits = {k.split(".")[1]: v for k, v in taken.items() if k.startswith("limits.")}
+        flat = {k: v for k, v in taken.items() if not k.startswith("limits.")}
+        return replace(self, limits=replace(self.limits, **limits), **flat)
 
     @classmethod
     def from_dict(cls, data: dict) -> ExpertConfig:
@@ -120,3 +163,21 @@ class ExpertConfig:
         if isinstance(data.get("limits"), dict):
             data["limits"] = DynamicLimits(**data["limits"])
         return cls(**data)
+
+
+def planning_config(
+    config: ExpertConfig | None, env: EnvConfig, overrides: Collection[str] = ()
+) -> ExpertConfig:
+    """The config a planner plans with in ``env``: ``None`` gives the defaults with the env's
+    camera, limits and drone size; a given config must have the env's, except in ``overrides``
+    (explicit, logged once per planner by the caller), or ``ValueError`` names the difference."""
+    if config is None:
+        return ExpertConfig().for_env(env)
+    unasked = {k: v for k, v in config.physical_mismatches(env).items() if k not in overrides}
+    if unasked:
+        differ = ", ".join(f"{k} {mine:g} (env {theirs:g})" for k, (mine, theirs) in unasked.items())
+        raise ValueError(
+            f"the planner's {differ} differ from the env it flies: build its ExpertConfig with "
+            ".for_env(env.unwrapped.config), or pass overrides=(...) to plan for another drone on purpose"
+        )
+    return config

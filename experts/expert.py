@@ -26,12 +26,18 @@ from primer_env.core.trajectory import (
     POS_SCALE,
     YAW_SCALE,
     action_from_duration,
+    duration_from_action,
 )
 from primer_env.observation import HORIZON
 
 FloatArray = NDArray[np.float64]
 STATUSES = ("optimal", "feasible", "infeasible", "timeout", "error")
-_DISTINCT = 1e-3  # actions closer than this (max abs) are the same solution
+#: Two solutions are distinct when some position control point of one lies more than this (m)
+#: from the other's, or their total times differ by more than :data:`DISTINCT_TIME`: guesses that
+#: converge to the same local optimum differ by far less, and K trajectories the student imitates
+#: should be K different ways to fly.
+DISTINCT_M = 0.1
+DISTINCT_TIME = 0.1  # s
 
 
 @dataclass(frozen=True)
@@ -47,6 +53,8 @@ class Label:
         solve_time: wall-clock seconds of the whole call.
         message: what went wrong, for ``error`` (and the IPOPT statuses otherwise).
         statuses: the status of each solved guess, in guess order.
+        fewer: why the label holds fewer than the ``num_trajs`` distinct trajectories asked for
+            (empty when it holds them all).
     """
 
     actions: FloatArray
@@ -55,6 +63,7 @@ class Label:
     solve_time: float
     message: str = ""
     statuses: tuple[str, ...] = field(default=())
+    fewer: str = ""
 
     @property
     def ok(self) -> bool:
@@ -132,15 +141,16 @@ class Expert:
         candidates.sort(key=lambda c: c[:3])
         found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
-        # Solve in rank order until num_trajs converged solutions, trying a few more guesses when
-        # some fail; if all of those fail, the clearest remaining guess gets one last try. A solve
+        # Solve in rank order until num_trajs distinct converged solutions, trying a few more guesses
+        # when some fail or repeat another; if all of those fail, the clearest remaining guess gets
+        # one last try. A solve
         # cut short by the iteration budget whose iterate meets every constraint ("feasible") is
         # kept, but does not stop the search: such iterates were seen at 60-500x the cost of the
         # next guess's converged solution (from rest, where the straight guess can stall).
         budget = cfg.num_trajs + cfg.extra_guesses
         order = candidates[:budget] + sorted(candidates[budget:], key=lambda c: (c[1], c[0]))[:1]
         for tried, (*_, free, planes) in enumerate(order):
-            converged = sum(status == "optimal" for *_, status in found)
+            converged = sum(status == "optimal" for *_, status in _distinct(found))
             if converged >= cfg.num_trajs or (tried >= budget and found):
                 break
             x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
@@ -156,11 +166,7 @@ class Expert:
             action = self.to_action(sol, total_t)
             if sol.status in ("optimal", "feasible") and np.all(np.abs(action) <= 1.0 + 1e-6):
                 found.append((sol.cost, np.clip(action, -1.0, 1.0), sol.status))
-        kept: list[tuple[float, FloatArray, str]] = []
-        for cost, action, status in sorted(found, key=lambda item: (item[2] != "optimal", item[0])):
-            if all(np.max(np.abs(action - other)) > _DISTINCT for _, other, _ in kept):
-                kept.append((cost, action, status))
-        kept = kept[: cfg.num_trajs]
+        kept = _distinct(found)[: cfg.num_trajs]
         if kept:
             status = "optimal" if any(s == "optimal" for _, _, s in kept) else "feasible"
         elif statuses and all(s == "timeout" for s in statuses):
@@ -176,6 +182,7 @@ class Expert:
             solve_time=time.perf_counter() - started,
             message=", ".join(messages),
             statuses=tuple(statuses),
+            fewer=_shortfall(len(kept), cfg.num_trajs, len(found), len(statuses)),
         )
 
     def to_action(self, sol: Solution, total_t: float) -> FloatArray:
@@ -187,3 +194,29 @@ class Expert:
         action[15:21] = x[15:21] / YAW_SCALE
         action[21] = action_from_duration(duration)
         return action  # callers accept it within [-1, 1] up to the solver's round-off
+
+
+def distinct(a: FloatArray, b: FloatArray) -> bool:
+    """Whether two actions are different trajectories (:data:`DISTINCT_M`, :data:`DISTINCT_TIME`)."""
+    apart = np.linalg.norm((a[:15] - b[:15]).reshape(5, 3) * POS_SCALE, axis=1).max() > DISTINCT_M
+    return bool(apart or abs(duration_from_action(a[21]) - duration_from_action(b[21])) > DISTINCT_TIME)
+
+
+def _distinct(found: list[tuple[float, FloatArray, str]]) -> list[tuple[float, FloatArray, str]]:
+    """The solutions best first (converged before merely feasible, then by cost), each kept only
+    if it is distinct from every one kept before it."""
+    kept: list[tuple[float, FloatArray, str]] = []
+    for item in sorted(found, key=lambda item: (item[2] != "optimal", item[0])):
+        if all(distinct(item[1], other) for _, other, _ in kept):
+            kept.append(item)
+    return kept
+
+
+def _shortfall(kept: int, asked: int, solved: int, tried: int) -> str:
+    if kept >= asked:
+        return ""
+    return (
+        f"{kept} distinct trajectories of the {asked} asked: of {tried} guesses solved, {solved} gave a "
+        f"usable solution and {solved - kept} of those repeated another within {DISTINCT_M} m and "
+        f"{DISTINCT_TIME} s"
+    )

@@ -10,7 +10,7 @@ parameters.
 Cost (docs/design.md#the-experts-parm-and-parm):
 ``c_jerk int |j|^2 + c_yaw int yaw''^2 + c_final |p(T) - G|^2 + c_time T
 + c_fov sum_i int f_i^3`` with ``f_i = cos(fov_x / 2) - cos(angle between the camera axis and obstacle
-i)``, summed over every obstacle slot, by Simpson's rule (with ``fov_y_deg`` set, the angle of
+i)``, summed over every obstacle slot, by Simpson's rule (with ``elliptic_fov``, the angle of
 the elliptic cone inscribed in the frustum: :func:`primer_env.core.cost.fov_stretch`). The camera
 axis follows from the acceleration and the yaw (thrust along ``a + g e_z``, the Hopf-fibration heading of
 ``primer_env.core.camera``).
@@ -239,7 +239,7 @@ class TrajectoryNLP:
             simpson = np.ones(m)
             simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
             cos_half = float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0))
-            stretch = fov_stretch(cfg.fov_x_deg, cfg.fov_y_deg)
+            stretch = fov_stretch(cfg.fov_x_deg, cfg.fov_cone_y)
             for kk in range(m):
                 tau = kk / (m - 1)
                 j = min(int(tau * NUM_SEG), NUM_SEG - 1)
@@ -315,6 +315,10 @@ class TrajectoryNLP:
         seconds = time.perf_counter() - started
         stats = self.solver.stats()
         ret = stats.get("return_status", "unknown")
+        if ret == "NonIpopt_Exception_Thrown":
+            # CasADi turns a Ctrl-C during IPOPT's iterations into this status and goes on; the
+            # problem has no Python callback that could throw anything else, so stop as asked.
+            raise KeyboardInterrupt("IPOPT was interrupted")
         x = np.asarray(out["x"]).ravel()
         cost = float(out["f"])
         status = _STATUS.get(ret, "infeasible" if "Infeasible" in ret else "error")

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import logging
 from collections import Counter
+from collections.abc import Collection
 from typing import Any
 
 import numpy as np
 
+from experts.config import planning_config
 from experts.expert import Expert, Label
+
+_LOG = logging.getLogger(__name__)
 
 
 class ExpertPlanner:
@@ -22,12 +27,18 @@ class ExpertPlanner:
     (``optimal``, ``feasible``, ``infeasible``, ``timeout``, ...; warm-up solves excluded): how
     often the expert's budget (``max_cpu_time``, ``max_iter``) cut a solve short, which is why its
     flights change with the machine's speed. Clear it to count anew.
+
+    The expert must plan for the env's drone (its camera, limits and size: ``ExpertConfig.for_env``);
+    an env that flies another raises ``ValueError``, unless the differing fields are listed in
+    ``overrides`` (then a warning is logged once).
     """
 
-    def __init__(self, expert: Expert) -> None:
+    def __init__(self, expert: Expert, overrides: Collection[str] = ()) -> None:
         self.expert = expert
+        self.overrides = tuple(overrides)
         self.last_labels: dict[str, Label] = {}
         self.solve_statuses: Counter[str] = Counter()
+        self._checked: Any = None
 
     def warm_up(self, obs: dict) -> None:
         """Build the NLPs for these observations' shapes now, so that building (seconds, once per
@@ -36,6 +47,7 @@ class ExpertPlanner:
             self.expert.solve(o)
 
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
+        self._check(env.unwrapped.config)
         out = {}
         for agent in env.agents:
             if not infos[agent]["decision_due"]:
@@ -47,3 +59,14 @@ class ExpertPlanner:
             if label.ok:
                 out[agent] = label.actions[0]
         return out
+
+    def _check(self, env_config: Any) -> None:
+        """Refuse an env whose drone the expert does not plan for (``overrides`` excepted, logged)."""
+        if env_config is self._checked:
+            return
+        planning_config(self.expert.cfg, env_config, self.overrides)
+        for name, (mine, theirs) in self.expert.cfg.physical_mismatches(env_config).items():
+            _LOG.warning(
+                "explicit override: the expert plans with %s=%g, the env flies %g", name, mine, theirs
+            )
+        self._checked = env_config

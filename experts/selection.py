@@ -158,7 +158,7 @@ def _measure(scene: Scene, actions: FloatArray, cfg: ExpertConfig, between: bool
             np.array([lim.v, lim.a, lim.j, lim.yaw_rate, MAX_DOWN_ACC], dtype=float),
             np.array([w.yaw, w.final, w.time, w.fov, w.jerk], dtype=float),
             float(np.cos(np.deg2rad(cfg.fov_x_deg) / 2.0)),
-            fov_stretch(cfg.fov_x_deg, cfg.fov_y_deg),
+            fov_stretch(cfg.fov_x_deg, cfg.fov_cone_y),
             GRAVITY,
             between,
         )

@@ -9,7 +9,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from primer_env.core.camera import Camera
+from primer_env.core.metrics import DynamicLimits
 from primer_env.core.perception import PERCEPTION_MODES
+from primer_env.core.vehicle import CAMERA, DRONE_SIZE, LIMITS
 from primer_env.scenarios import SCENARIOS
 
 LATENCY_MODES = ("fixed", "measured")
@@ -71,7 +74,7 @@ class EnvConfig:
     radius: float = 3.0
     flight_height: float = 1.0
     obstacle_size: float = 0.5
-    drone_size: float = 0.2
+    drone_size: float = DRONE_SIZE
     max_obstacles: int | None = None
     max_agents: int | None = None
     sim_dt: float = 0.01
@@ -94,13 +97,13 @@ class EnvConfig:
     track_growth: float = 0.0
     loc_error_sigma: float = 0.02
     loc_error_bound: float = 0.05
-    fov_x_deg: float = 76.0
-    fov_y_deg: float = 47.0
-    fov_depth: float = 6.0
-    v_max: float = 2.0
-    a_max: float = 10.0
-    j_max: float = 30.0
-    yaw_rate_max: float = 6.28
+    fov_x_deg: float = CAMERA.fov_x_deg
+    fov_y_deg: float = CAMERA.fov_y_deg
+    fov_depth: float = CAMERA.depth
+    v_max: float = LIMITS.v
+    a_max: float = LIMITS.a
+    j_max: float = LIMITS.j
+    yaw_rate_max: float = LIMITS.yaw_rate
     goal_tolerance: float = 0.5
     terminate_on_collision: bool = True
     reward_progress: float = 1.0
@@ -193,6 +196,16 @@ class EnvConfig:
             "reward_fov",
         ):
             _finite(self, name)
+
+    @property
+    def camera(self) -> Camera:
+        """The drones' camera."""
+        return Camera(self.fov_x_deg, self.fov_y_deg, self.fov_depth)
+
+    @property
+    def limits(self) -> DynamicLimits:
+        """The drones' dynamic limits."""
+        return DynamicLimits(self.v_max, self.a_max, self.j_max, self.yaw_rate_max)
 
     @classmethod
     def from_kwargs(cls, **kwargs: object) -> EnvConfig:

@@ -20,11 +20,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from primer_env.config import EnvConfig
-from primer_env.core.camera import Camera, attitude_from_flat
+from primer_env.core.camera import attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
 from primer_env.core.deconfliction import EVENT_TOL, Deconflictor, PlanStatus
-from primer_env.core.metrics import STALE_TRACK_AGE, DynamicLimits, EpisodeMetrics
+from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
 from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
@@ -94,8 +94,8 @@ class Swarm:
             self.obstacles,
             PerceptionConfig(mode=cfg.perception, noise_sigma=cfg.detection_noise),
         )
-        self.camera = Camera(cfg.fov_x_deg, cfg.fov_y_deg, cfg.fov_depth)
-        self.limits = DynamicLimits(cfg.v_max, cfg.a_max, cfg.j_max, cfg.yaw_rate_max)
+        self.camera = cfg.camera
+        self.limits = cfg.limits
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
         # Constants of the per-step overlap test (a drone never collides with itself).
         self._not_self = ~np.eye(self.n, dtype=bool)
@@ -187,8 +187,9 @@ class Swarm:
         return DecisionContext(self.t, float(t_a[i]), state, bool(due[i]))
 
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
-        """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due."""
-        if not self.due[i]:
+        """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due (or
+        already submitted one in this step)."""
+        if not self.due[i] or self.decon[i].busy:
             return False
         ctx = self._context(i)
         traj = Trajectory.from_action(action, ctx.state, ctx.t_a)

@@ -122,19 +122,23 @@ def ship(
     return target
 
 
-if __name__ == "__main__":  # python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt ["note"]
-    import sys
+def main(argv: list[str] | None = None) -> None:
+    """``python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt [NOTE]``: :func:`ship`."""
+    import argparse
 
-    flags = [a for a in sys.argv[1:] if a in ("--companion", "--fp32")]
-    args = [a for a in sys.argv[1:] if a not in flags]
-    unknown = [a for a in args if a.startswith("--") and a != "--help"]
-    if unknown:
-        print(f"primer_il.checkpoint: error: unknown option {unknown[0]!r}", file=sys.stderr)
-    if unknown or len(args) not in (1, 2) or args[0] in ("-h", "--help"):
-        sys.exit(
-            "usage: python -m primer_il.checkpoint [--companion] [--fp32] POLICY.pt [NOTE]  (ships it "
-            "as the default policy, or with --companion as the shipped planner's companion; in half "
-            "precision unless --fp32)"
-        )
-    target = PRETRAINED_COMPANION if "--companion" in flags else PRETRAINED
-    print(f"shipped {ship(args[0], args[1] if len(args) == 2 else '', target, '--fp32' not in flags)}")
+    parser = argparse.ArgumentParser(
+        prog="python -m primer_il.checkpoint",
+        description="Ship a trained policy as the package's default policy, or with --companion as "
+        "the shipped planner's companion network, with its origin recorded beside it.",
+    )
+    parser.add_argument("policy", help="the checkpoint to ship (a run's policy.pt or refit.pt)")
+    parser.add_argument("note", nargs="?", default="", help="where it came from, in a few words")
+    parser.add_argument("--companion", action="store_true", help="replace the companion, not the policy")
+    parser.add_argument("--fp32", action="store_true", help="keep float32 weights (default: half precision)")
+    args = parser.parse_args(argv)
+    target = PRETRAINED_COMPANION if args.companion else PRETRAINED
+    print(f"shipped {ship(args.policy, args.note, target, not args.fp32)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -79,13 +79,15 @@ def collect(
     num_trajs: int,
     parallel_envs: int = 8,
     on_step: Callable[[int], None] | None = None,
+    on_episode: Callable[[], None] | None = None,
 ) -> tuple[dict[str, np.ndarray], RoundStats]:
     """Fly one episode per seed with the mixture; returns the shard arrays and the stats.
 
     ``env_kwargs`` is one environment's arguments, or a list of variants: parallel environment
     ``i`` is built from variant ``i % len(variants)`` (slot sets are zero-padded to one width).
 
-    ``on_step(n)`` is called after each step with the number of labels it made (progress bars).
+    ``on_step(n)`` is called after each step with the number of labels it made, ``on_episode()``
+    after each finished episode (progress bars).
     """
     if not 0.0 <= beta <= 1.0:
         raise ValueError(f"beta must be in [0, 1], got {beta}")
@@ -140,6 +142,8 @@ def collect(
             if not env.agents:
                 stats.episodes.append(env.metrics())
                 start(i)
+                if on_episode is not None:
+                    on_episode()
         if on_step is not None:
             on_step(len(due))
         kill_point("rollout")

@@ -10,15 +10,17 @@ the field, before anything runs.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 from typing import Any
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import DictConfig, OmegaConf
 
-from experts.config import ExpertConfig
+from experts.config import PHYSICAL, ExpertConfig
 from primer_env.config import EnvConfig
 from primer_il.dagger import DaggerConfig, TrainSettings
+from primer_il.device import resolve_device
 from primer_il.executors import ExecutorConfig
 from primer_il.policy import PolicyConfig
 from primer_il.schema import build, mutable_schema
@@ -61,6 +63,7 @@ class TrainConfig:
     mix: MixSchema = field(default_factory=MixSchema)
     seed: int = 0
     torch_threads: int = 2
+    device: str = "auto"
 
 
 def register() -> None:
@@ -68,16 +71,39 @@ def register() -> None:
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
 
 
-def settings_from(cfg: DictConfig) -> tuple[TrainSettings, ExecutorConfig, int]:
-    """Validated settings, executor config and torch thread count; raises ``ValueError``."""
+def override_lines(settings: TrainSettings) -> list[str]:
+    """One log line per physical setting that the expert keeps, on purpose, apart from the env's."""
+    return [
+        f"explicit override: the expert plans with {name}={mine:g}, the env flies {theirs:g}"
+        for name, (mine, theirs) in settings.expert.physical_mismatches(settings.env).items()
+    ]
+
+
+def settings_from(
+    cfg: DictConfig, overrides: Collection[str] = ()
+) -> tuple[TrainSettings, ExecutorConfig, int]:
+    """Validated settings, executor config and torch thread count; raises ``ValueError``.
+
+    The expert takes the env's camera, limits and drone size, except where ``overrides`` (the
+    command line's) set them on purpose (``expert.fov_x_deg=60``, ``expert.limits.v=3``): those are
+    kept, as explicit overrides (``TrainSettings.expert_overrides``)."""
     if not isinstance(cfg.torch_threads, int) or cfg.torch_threads < 1:
         raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
     parts = {name: build(cls, cfg[name], name) for name, cls in GROUPS.items()}
     executor = parts.pop("executor")
+    keys = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
+    asked = tuple(n for n in PHYSICAL if f"expert.{n}" in keys or f"expert.{n.split('.')[0]}" in keys)
+    parts["expert"] = parts["expert"].for_env(parts["env"], keep=asked)
     base = OmegaConf.to_container(cfg.env)
     variants = [dict(v) for v in OmegaConf.to_container(cfg.mix.variants)]
     mix = tuple(build(EnvConfig, {**base, **v}, f"mix.variants[{i}]") for i, v in enumerate(variants))
+    resolve_device(cfg.device)  # a bad setting, or cuda without a GPU, stops here
     settings = TrainSettings(
-        eval_env=build(EnvConfig, cfg.eval_env, "eval_env"), seed=cfg.seed, env_mix=mix, **parts
+        eval_env=build(EnvConfig, cfg.eval_env, "eval_env"),
+        seed=cfg.seed,
+        env_mix=mix,
+        device=cfg.device,
+        expert_overrides=tuple(n for n in asked if n in parts["expert"].physical_mismatches(parts["env"])),
+        **parts,
     )
     return settings, executor, cfg.torch_threads

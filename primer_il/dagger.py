@@ -35,11 +35,12 @@ from typing import Any
 import numpy as np
 import torch
 
-from experts.config import ExpertConfig
+from experts.config import PHYSICAL, ExpertConfig
 from primer_env.config import EnvConfig
 from primer_il import checkpoint
 from primer_il.collect import collect
 from primer_il.dataset import ShardStore, atomic_write_bytes
+from primer_il.device import resolve_device
 from primer_il.evaluation import fly, summarize
 from primer_il.executors import Executor
 from primer_il.faults import kill_point
@@ -180,6 +181,10 @@ class TrainSettings:
     dagger: DaggerConfig
     seed: int = 0
     env_mix: tuple[EnvConfig, ...] = ()  # training-env variants (empty: ``env`` only)
+    device: str = "auto"  # where the network trains (primer_il.device); rollouts fly on the CPU
+    #: The expert's physical settings (``experts.config.PHYSICAL``) set on purpose to differ from
+    #: the env's; any other difference is refused (the expert would label another drone).
+    expert_overrides: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.seed, int) or self.seed < 0:
@@ -189,6 +194,20 @@ class TrainSettings:
             raise ValueError(
                 f"dagger.eval_seed must exceed the last training seed ({last_train}) so that evaluation "
                 f"episodes are held out, got {self.dagger.eval_seed}"
+            )
+        others = [("eval_env", self.eval_env), *((f"mix variant {i}", e) for i, e in enumerate(self.env_mix))]
+        for name, other in others:
+            differ = [f for f in PHYSICAL.values() if getattr(other, f) != getattr(self.env, f)]
+            if differ:
+                raise ValueError(
+                    f"{name} differs from env in {', '.join(differ)}: one expert labels every environment "
+                    "of a run, so they share the drone's camera, limits and size"
+                )
+        unasked = sorted(set(self.expert.physical_mismatches(self.env)) - set(self.expert_overrides))
+        if unasked:
+            raise ValueError(
+                f"expert {', '.join(unasked)} differ from the env's: build the expert with "
+                "ExpertConfig.for_env(env), or list them in expert_overrides"
             )
         if self.expert.num_trajs > self.policy.num_candidates:
             raise ValueError(
@@ -209,8 +228,9 @@ class DaggerRun:
         self.executor = executor
         self.store = ShardStore(self.out / "shards")
         self.state_path = self.out / "state.json"
+        self.device = resolve_device(settings.device)
         torch.manual_seed(settings.seed)
-        self.policy = StudentPolicy(settings.policy)
+        self.policy = StudentPolicy(settings.policy).to(self.device)
         self.optimizer = self._optimizer(self.policy)
         self.state: dict[str, Any] = {"completed_rounds": 0, "step": 0, "history": []}
         if self.state_path.exists():
@@ -315,7 +335,7 @@ class DaggerRun:
         first = labeled_tensors(self.store.read(next(e for e in self.store.entries() if e["round"] == 0)))
         data = labeled_tensors(self.store.load())
         torch.manual_seed(self.s.seed)
-        policy = StudentPolicy(self.s.policy)
+        policy = StudentPolicy(self.s.policy).to(self.device)
         _fit_normalization(policy, first)
         optimizer = self._optimizer(policy)
         rng = np.random.default_rng(self.s.seed)
@@ -336,20 +356,29 @@ class DaggerRun:
         d = self.s.dagger
         return torch.optim.Adam(policy.parameters(), lr=d.lr, weight_decay=d.weight_decay)
 
-    def _validation(self, policy: StudentPolicy | None = None) -> dict[str, float]:
+    def _validation(
+        self, policy: StudentPolicy | None = None, on_episode: Callable[[], None] | None = None
+    ) -> dict[str, float]:
         """The summary of the validation episodes flown by ``policy`` (default: the run's own),
-        empty without any."""
+        empty without any; ``on_episode()`` after each (a progress bar)."""
         d = self.s.dagger
         if not d.eval_episodes:
             return {}
-        return summarize(fly(self._student(policy), dataclasses.asdict(self.s.eval_env), d.eval_seeds()))
+        each = None if on_episode is None else lambda seed, metrics, env: on_episode()
+        env = dataclasses.asdict(self.s.eval_env)
+        return summarize(fly(self._student(policy), env, d.eval_seeds(), on_episode=each))
 
     def _student(self, policy: StudentPolicy | None = None) -> StudentPlanner:
         """The student as it flies in this run's rollouts and validation: alone (no companions)
         and with the plain selection (no clearance), as the shipped networks were trained."""
         d = self.s.dagger
         return StudentPlanner(
-            policy or self.policy, self.s.expert, shrink=d.shrink, refine=d.refine, clearance=0.0
+            policy or self.policy,
+            self.s.expert,
+            shrink=d.shrink,
+            refine=d.refine,
+            clearance=0.0,
+            overrides=self.s.expert_overrides,
         )
 
     def run_round(
@@ -365,14 +394,18 @@ class DaggerRun:
         if r not in self.store.rounds():
             student = self._student() if beta < 1.0 else None
             seeds = d.training_seeds(self.s.seed, r)
-            bar = progress(total=None, desc=f"round {r} labels", leave=False) if progress else None
             variants = [dataclasses.asdict(e) for e in self.s.env_mix or (self.s.env,)]
-            arrays, stats = collect(
-                variants, seeds, self.executor, student, beta, rng,
-                self.s.expert.num_trajs, d.parallel_envs, on_step=None if bar is None else bar.update,
-            )  # fmt: skip
-            if bar is not None:
-                bar.close()
+            with _Bar(progress, len(seeds), f"round {r} rollouts", "ep") as bar:
+                labels = [0]
+
+                def count(n: int) -> None:
+                    labels[0] += n
+                    bar.postfix(f"{labels[0]} labels")
+
+                arrays, stats = collect(
+                    variants, seeds, self.executor, student, beta, rng, self.s.expert.num_trajs,
+                    d.parallel_envs, on_step=count, on_episode=bar.update,
+                )  # fmt: skip
             # Kept with the shard: a round whose shard survives a kill is not collected again.
             self.store.write(r, arrays, stats={
                 "expert/solve_time_ms": 1e3 * float(np.median(stats.solve_times)),
@@ -388,17 +421,22 @@ class DaggerRun:
         if r == 0:  # input statistics from the expert's own flights, then fixed for the run
             _fit_normalization(self.policy, data)
 
-        def log_batch(values: dict[str, float]) -> None:
-            self.state["step"] += 1
-            for key, val in values.items():
-                log(f"train/{key}", val, self.state["step"])
+        steps = d.epochs * -(-len(data["own"]) // d.batch_size)
+        with _Bar(progress, steps, f"round {r} training", "batch") as bar:
 
-        losses = fit(
-            self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, train_rng, log_batch,
-            d.mirror_prob, d.lr_at, d.pos_weight,
-        )  # fmt: skip
+            def log_batch(values: dict[str, float]) -> None:
+                self.state["step"] += 1
+                for key, val in values.items():
+                    log(f"train/{key}", val, self.state["step"])
+                bar.update()
+
+            losses = fit(
+                self.policy, self.optimizer, data, d.epochs, d.batch_size, d.alpha, train_rng, log_batch,
+                d.mirror_prob, d.lr_at, d.pos_weight,
+            )  # fmt: skip
         trained = time.perf_counter()
-        summary = self._validation()
+        with _Bar(progress, d.eval_episodes, f"round {r} validation", "ep") as bar:
+            summary = self._validation(on_episode=bar.update)
         if d.eval_episodes:
             for key, tag in (("success", "success_rate"), ("fov_rate", "fov_rate"),
                              ("travel_time", "travel_time"), ("compute_time_median_ms", "compute_time_ms"),
@@ -422,6 +460,29 @@ class DaggerRun:
         atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
         for tag, value in scalars.items():
             log(tag, value, r)
+
+
+class _Bar:
+    """A progress bar from a tqdm-like factory (``None``: no bar), closed on leaving the block."""
+
+    def __init__(self, progress: Any, total: int, desc: str, unit: str) -> None:
+        made = progress and total
+        self._bar = progress(total=total, desc=desc, unit=f" {unit}", leave=False) if made else None
+
+    def update(self) -> None:
+        if self._bar is not None:
+            self._bar.update()
+
+    def postfix(self, text: str) -> None:
+        if self._bar is not None:
+            self._bar.set_postfix_str(text)  # redrawn: a long episode still shows its labels coming
+
+    def __enter__(self) -> _Bar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._bar is not None:
+            self._bar.close()
 
 
 def _fit_normalization(policy: StudentPolicy, data: dict[str, torch.Tensor]) -> None:

@@ -10,10 +10,11 @@ Two config groups, as in training: ``env`` (``configs/env/``, every field of
 ``planner`` (``configs/planner/``: ``primer``, ``parm``, ``parm_star``; every field of
 :class:`~primer_il.planners.PlannerConfig` as ``planner.<field>=...``: the student's checkpoint,
 precision, repairs, mirror, clearance and companions, an expert's ``num_trajs``, and for both
-the cost ``weights``, ``prediction_margin`` and ``fov_y_deg``). The reported ``cost`` keeps the
-default weights and the circular cone (:class:`primer_env.core.cost.CostWeights`), so figures stay
-comparable across planners. Seeds are ``seed .. seed+episodes-1`` (the default ``seed`` is the
-training runs' first held-out seed).
+the cost ``weights``, ``prediction_margin`` and ``elliptic_fov``). The planner plans for the
+env's drone: its camera, limits and size are the env's (``env.fov_x_deg=90`` changes both).
+The reported ``cost`` keeps the default weights and the circular cone
+(:class:`primer_env.core.cost.CostWeights`), so figures stay comparable across planners. Seeds
+are ``seed .. seed+episodes-1`` (the default ``seed`` is the training runs' first held-out seed).
 """
 
 from __future__ import annotations
@@ -29,12 +30,14 @@ from omegaconf import OmegaConf
 from primer_env.config import EnvConfig
 from primer_il import jsonfile
 from primer_il.evaluation import SUMMARY_KEYS, Planner, fly, summarize
-from primer_il.overrides import ConfigError, compose_checked
+from primer_il.overrides import ConfigError, cli_flags, compose_checked
 from primer_il.paths import CONFIG_DIR
 from primer_il.planners import PlannerConfig, WeightOverrides, build_planner
 from primer_il.schema import build, mutable_schema
 
 EnvSchema = mutable_schema(EnvConfig)
+#: The config groups of ``configs/evaluate.yaml``.
+GROUPS = ("env", "planner")
 
 
 @dataclass
@@ -49,9 +52,9 @@ class EvaluateConfig:
     output: str | None = None
 
 
-def make_planner(cfg: EvaluateConfig) -> Planner:
-    """The planner ``cfg.planner`` names; raises ``ValueError``/``FileNotFoundError``."""
-    return build_planner(cfg.planner)
+def make_planner(cfg: EvaluateConfig, env: EnvConfig) -> Planner:
+    """The planner ``cfg.planner`` names, for ``env``'s drone; raises ``ValueError``/``FileNotFoundError``."""
+    return build_planner(cfg.planner, env)
 
 
 def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
@@ -66,7 +69,7 @@ def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
     if not isinstance(cfg.torch_threads, int) or cfg.torch_threads < 1:
         raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
     env_cfg = build(EnvConfig, dataclasses.asdict(cfg.env), "env")
-    planner = make_planner(cfg)
+    planner = make_planner(cfg, env_cfg)
     torch.set_num_threads(cfg.torch_threads)
     results = fly(planner, dataclasses.asdict(env_cfg), range(cfg.seed, cfg.seed + cfg.episodes))
     return results, summarize(results)
@@ -75,7 +78,7 @@ def run(cfg: EvaluateConfig) -> tuple[list[dict[str, float]], dict[str, float]]:
 def config_from_args(args: list[str]) -> EvaluateConfig:
     """The validated settings of ``python -m primer_il.evaluate ARGS`` (raises ``ConfigError`` or
     ``ValueError`` naming a bad key or value)."""
-    node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig, ("env", "planner"))
+    node = compose_checked(args, CONFIG_DIR, "evaluate", EvaluateConfig, GROUPS)
     planner = OmegaConf.to_container(node.planner)
     return EvaluateConfig(
         env=EnvSchema(**OmegaConf.to_container(node.env)),
@@ -87,11 +90,17 @@ def config_from_args(args: list[str]) -> EvaluateConfig:
 def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
     try:
+        args = cli_flags(args, "primer_il.evaluate", __doc__, CONFIG_DIR, "evaluate", EvaluateConfig, GROUPS)
+        if args is None:
+            return
         cfg = config_from_args(args)
         results, summary = run(cfg)
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.evaluate: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except KeyboardInterrupt:
+        print("primer_il.evaluate: interrupted; nothing was written", file=sys.stderr)
+        sys.exit(130)
     p = cfg.planner
     what = p.name if p.name != "primer" else f"primer ({p.checkpoint or 'shipped policy'})"
     print(f"planner={what} scenario={cfg.env.scenario} episodes={cfg.episodes} seeds={cfg.seed}..")

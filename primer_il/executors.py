@@ -14,6 +14,7 @@ and Ray actors rather than tasks: an actor keeps its compiled NLPs between calls
 from __future__ import annotations
 
 import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -92,6 +93,9 @@ _worker_expert: Any = None
 
 def _init_worker(make_expert: ExpertFactory) -> None:
     global _worker_expert
+    # Ctrl-C reaches the whole process group: the parent stops the run and says so; a worker's
+    # own KeyboardInterrupt would only add a traceback per worker.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _worker_expert = make_expert()
     threading.Thread(target=_exit_with_parent, args=(os.getppid(),), daemon=True).start()
 

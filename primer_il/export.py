@@ -44,7 +44,7 @@ from primer_env.core.trajectory import ACTION_DIM
 from primer_env.observation import OBS_KEYS, OWN_DIM, SLOT_DIM
 from primer_il.checkpoint import PRETRAINED, load_policy
 from primer_il.dataset import atomic_write_bytes, sha256
-from primer_il.overrides import ConfigError, compose_checked
+from primer_il.overrides import ConfigError, cli_flags, compose_checked
 from primer_il.paths import config_dir
 from primer_il.policy import StudentPolicy
 
@@ -76,8 +76,8 @@ class ExportConfig:
     Args:
         checkpoint: the policy to export (a checkpoint or ``policy.pt``; default: the shipped one).
         format: ``torchscript`` or ``onnx``.
-        out: the file to write (default: ``<checkpoint stem>.torchscript.pt`` / ``.onnx`` in the
-            working directory); the sidecar is ``out`` + ``.json``.
+        out: the file to write (default: ``runs/export/<checkpoint stem>.torchscript.pt`` /
+            ``.onnx``); the sidecar is ``out`` + ``.json``.
         max_obstacles / max_agents: slot counts of the verification and timing observations.
         timing_runs: inferences at batch 1 whose median is reported.
         threads: intra-op threads of the timed runtime (one core, as on board).
@@ -310,9 +310,14 @@ def median_latency(runner: Runner, max_obstacles: int, max_agents: int, runs: in
     return statistics.median(times)
 
 
+#: Where an export goes without ``out=``: like the other CLIs' outputs, under ``runs/``.
+EXPORT_DIR = Path("runs") / "export"
+
+
 def default_out(checkpoint: Path, fmt: str) -> Path:
-    """``<checkpoint stem><suffix>`` in the working directory (never next to the shipped policy)."""
-    return Path(checkpoint.stem + SUFFIXES[fmt])
+    """``runs/export/<checkpoint stem><suffix>`` (never the working directory itself, nor next to
+    the shipped policy, which may lie in a read-only installation)."""
+    return EXPORT_DIR / (checkpoint.stem + SUFFIXES[fmt])
 
 
 def sidecar(path: Path, fmt: str, policy: StudentPolicy, checkpoint: Path, **extra: Any) -> dict[str, Any]:
@@ -406,6 +411,9 @@ def main(argv: list[str] | None = None) -> None:
     """The command line (see the module docstring); a bad setting exits 2 with one line."""
     args = sys.argv[1:] if argv is None else argv
     try:
+        args = cli_flags(args, "primer_il.export", __doc__, CONFIG_DIR, "export", ExportConfig)
+        if args is None:
+            return
         node = compose_checked(args, CONFIG_DIR, "export", ExportConfig)
         cfg = ExportConfig(**{k: node[k] for k in node})
         out, info = run(cfg)

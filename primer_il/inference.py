@@ -33,6 +33,7 @@ import torch
 from torch import nn
 
 from primer_il.augment import mirrored_observation, reflected_actions
+from primer_il.device import resolve_device
 from primer_il.policy import StudentPolicy, batch_observations
 from primer_il.single_forward import SingleForward
 
@@ -66,25 +67,42 @@ class InferencePolicy:
         policy: the trained student; it is copied, so later training does not change this one.
         precision: ``"int8"`` (quantized MLP, the default) or ``"fp32"`` (the trained weights).
         mirror: also propose the reflected observation's candidates, reflected back.
+        device: ``"cpu"`` (the default: one observation's compiled forward beats a GPU's launch
+            latency) or ``"cuda"``/``"auto"`` (:mod:`primer_il.device`): on a GPU the fp32
+            weights run torch's batched forward, the same candidates to float rounding.
     """
 
     def __init__(
-        self, policy: StudentPolicy, precision: Precision = DEFAULT_PRECISION, mirror: bool = False
+        self,
+        policy: StudentPolicy,
+        precision: Precision = DEFAULT_PRECISION,
+        mirror: bool = False,
+        device: str = "cpu",
     ) -> None:
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
         if not isinstance(mirror, bool):
             raise ValueError(f"mirror must be true or false, got {mirror!r}")
+        self.device = resolve_device(device)
+        if self.device.type != "cpu" and precision == "int8":
+            raise ValueError(
+                f"precision=int8 runs on the CPU only (torch's dynamic quantization); with device={device} "
+                "give precision=fp32"
+            )
         self.precision = precision
         self.mirror = mirror
-        self.policy = copy.deepcopy(policy).eval()
+        self.policy = copy.deepcopy(policy).to("cpu").eval()
         self.num_candidates = policy.config.num_candidates
         if precision == "int8":
             self.policy.mlp = quantized(self.policy.mlp)
         self._single = SingleForward(self.policy, mirror)
+        on_gpu = self.device.type != "cpu"
+        self._on_device = copy.deepcopy(self.policy).to(self.device) if on_gpu else self.policy
 
     @torch.inference_mode()
     def __call__(self, observations: list[dict]) -> np.ndarray:
+        if self.device.type != "cpu":
+            return self.batched(observations)
         _require_some(observations)
         out = torch.tanh(torch.from_numpy(np.stack([self._single.outputs(o) for o in observations])))
         return self._candidates(out.numpy())
@@ -97,7 +115,8 @@ class InferencePolicy:
         n = _require_some(observations)
         if self.mirror:
             observations = [*observations, *(mirrored_observation(o) for o in observations)]
-        out = self.policy(batch_observations(observations)).numpy()  # direct rows, then mirrored
+        batch = {k: v.to(self.device) for k, v in batch_observations(observations).items()}
+        out = self._on_device(batch).cpu().numpy()  # direct rows, then mirrored
         return self._candidates(out.reshape(self._single.rows, n, -1).transpose(1, 0, 2))
 
     def _candidates(self, out: np.ndarray) -> np.ndarray:

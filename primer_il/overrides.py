@@ -36,8 +36,7 @@ def preflight(
 ) -> list[str]:
     """Validate ``args`` (Hydra overrides and flags) against the structured ``schema_cls`` whose
     config groups (directories of ``config_dir``) are ``groups``; returns the arguments for Hydra."""
-    flags = [a for a in args if a.startswith("-")]
-    overrides = [a for a in args if not a.startswith("-")]
+    flags, overrides = split_flags(args)
     resume = [o for o in overrides if resumable and o.startswith("resume=")]
     if resume:
         if len(overrides) > 1:
@@ -62,6 +61,65 @@ def preflight(
             except OmegaConfBaseException as exc:
                 raise ConfigError(f"invalid value for {key}: {str(exc).splitlines()[0]}") from None
     return args
+
+
+#: Hydra's flags that take a value as the next argument (``--cfg job``), and ``--info``'s topics.
+_VALUED_FLAGS = {"--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn",
+                 "--config-dir", "-cd", "--experimental-rerun"}  # fmt: skip
+_INFO_TOPICS = {"all", "config", "defaults", "defaults-tree", "plugins", "searchpath"}
+
+
+def split_flags(args: list[str]) -> tuple[list[str], list[str]]:
+    """``args`` as (flags with their values, overrides): ``--cfg job`` stays one flag, and so does
+    ``--info`` with its optional topic."""
+    flags: list[str] = []
+    overrides: list[str] = []
+    i = 0
+    while i < len(args):
+        arg = args[i]
+        i += 1
+        if not arg.startswith("-"):
+            overrides.append(arg)
+            continue
+        flags.append(arg)
+        takes_value = arg in _VALUED_FLAGS
+        if takes_value and i >= len(args):
+            raise ConfigError(f"{arg} needs a value")
+        if takes_value or (arg in ("--info", "-i") and i < len(args) and args[i] in _INFO_TOPICS):
+            flags.append(args[i])
+            i += 1
+    return flags, overrides
+
+
+def cli_flags(
+    args: list[str],
+    prog: str,
+    doc: str,
+    config_dir: str,
+    config_name: str,
+    schema_cls: type,
+    groups: Collection[str] = (),
+) -> list[str] | None:
+    """Handle the flags of a CLI that composes its config itself (not ``hydra.main``): ``--help``
+    prints ``doc``, the config groups and the composed config; ``--cfg job`` the config that
+    the overrides compose. Returns the overrides to run with, or ``None`` when a flag was handled
+    (the caller exits 0); another flag raises :class:`ConfigError`."""
+    flags, overrides = split_flags(args)
+    if not flags:
+        return overrides
+    if flags[0] in ("--help", "-h"):
+        print(doc.strip(), end="\n\n")
+        for group in groups:
+            options = sorted(p.stem for p in Path(config_dir, group).glob("*.yaml"))
+            print(f"{group} (group): {', '.join(options)}")
+        node = compose_checked(overrides, config_dir, config_name, schema_cls, groups)
+        print(f"\nsettings (key=value; the defaults below):\n{OmegaConf.to_yaml(node)}", end="")
+        return None
+    if flags[:2] in (["--cfg", "job"], ["-c", "job"]) or flags[0] == "--cfg=job":
+        node = compose_checked(overrides, config_dir, config_name, schema_cls, groups)
+        print(OmegaConf.to_yaml(node), end="")
+        return None
+    raise ConfigError(f"unknown option {' '.join(flags)!r} for {prog}; accepted: --help, --cfg job")
 
 
 def compose_checked(

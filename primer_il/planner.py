@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from experts.config import ExpertConfig
+from experts.config import ExpertConfig, planning_config
 from experts.refinement import Refinement
 from experts.selection import Repairs, select_checked
 from primer_il.checkpoint import PRETRAINED_COMPANION
@@ -53,14 +53,18 @@ class StudentPlanner:
     limit cannot get back under it at once, so one violating choice would lead to more.
 
     The network runs as an :class:`~primer_il.inference.InferencePolicy` copy taken at
-    construction (``precision`` ``"int8"`` by default, or ``"fp32"``). ``smoothing``,
+    construction (``precision`` ``"int8"`` by default, or ``"fp32"``; ``device`` ``"cpu"`` by
+    default, or a GPU for fp32: :class:`~primer_il.inference.InferencePolicy`). ``smoothing``,
     ``retime``, ``snap_to_goal``, ``shrink``, ``refine`` and ``clearance`` are the selection's
     repairs (:class:`~experts.selection.Repairs`, docs/design.md#the-selection; ``smoothing=0``
     leaves the candidates as the network made them). ``companions`` are further networks whose
     candidates are proposed beside ``policy``'s (each with its mirrored ones), in one pool for the
     selection: students trained differently err differently, and the selection keeps whichever
     candidate scores best. ``mirror`` (:data:`MIRROR`) doubles the candidates with the network's
-    answers to the reflected observation, reflected back (:mod:`primer_il.inference`).
+    answers to the reflected observation, reflected back (:mod:`primer_il.inference`). In an
+    env, the selection scores with that env's drone (camera, limits, size); a ``selection_config``
+    that has another must list the differing fields in ``overrides``
+    (:func:`experts.config.planning_config`).
     """
 
     def __init__(
@@ -77,8 +81,10 @@ class StudentPlanner:
         refine: bool = REFINE,
         clearance: float = CLEARANCE,
         companions: Sequence[StudentPolicy] = (),
+        device: str = "cpu",
+        overrides: Sequence[str] = (),
     ) -> None:
-        self.networks = [InferencePolicy(p, precision, mirror) for p in (policy, *companions)]
+        self.networks = [InferencePolicy(p, precision, mirror, device) for p in (policy, *companions)]
         self.network = self.networks[0]
         self.selection_config = selection_config
         self.repairs = Repairs(
@@ -91,6 +97,8 @@ class StudentPlanner:
         )
         self.keep_when_infeasible = bool(keep_when_infeasible)
         self.last_compute_time: dict[str, float] = {}
+        self.overrides = tuple(overrides)
+        self._flying: tuple[Any, ExpertConfig] | None = None
 
     def warm_up(self, observations: dict[str, dict]) -> None:
         """Run the network and the selection once (first calls compile and allocate)."""
@@ -104,24 +112,35 @@ class StudentPlanner:
             return self.network(observations)
         return np.concatenate([net(observations) for net in self.networks], axis=1)
 
-    def choose(self, obs: dict, candidates: np.ndarray) -> np.ndarray | None:
-        """The action to fly from ``candidates``, or ``None`` to keep the committed plan."""
-        pick = select_checked(obs, candidates, self.selection_config, self.repairs)
+    def choose(
+        self, obs: dict, candidates: np.ndarray, config: ExpertConfig | None = None
+    ) -> np.ndarray | None:
+        """The action to fly from ``candidates``, or ``None`` to keep the committed plan; scored
+        with ``config`` (default: the planner's selection config)."""
+        pick = select_checked(obs, candidates, config or self.selection_config, self.repairs)
         return pick.action if pick.feasible or not self.keep_when_infeasible else None
 
     def actions(self, env: Any, obs: dict, infos: dict) -> dict[str, np.ndarray]:
         due = [a for a in env.agents if infos[a]["decision_due"]]
         if not due:
             return {}
+        config = self._config_for(env.unwrapped.config)
         started = time.perf_counter()
         candidates = self.propose([obs[a] for a in due])
         share = (time.perf_counter() - started) / len(due)
         out = {}
         for agent, cand in zip(due, candidates, strict=True):
             t0 = time.perf_counter()
-            action = self.choose(obs[agent], cand)
+            action = self.choose(obs[agent], cand, config)
             if action is not None:
                 out[agent] = action
             self.last_compute_time[agent] = share + time.perf_counter() - t0
             env.unwrapped.set_compute_time(agent, self.last_compute_time[agent])
         return out
+
+    def _config_for(self, env_config: Any) -> ExpertConfig:
+        """The selection's config in this env: its drone's camera, limits and size
+        (:func:`experts.config.planning_config`)."""
+        if self._flying is None or self._flying[0] is not env_config:
+            self._flying = (env_config, planning_config(self.selection_config, env_config, self.overrides))
+        return self._flying[1]

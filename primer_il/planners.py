@@ -7,7 +7,7 @@
 :class:`PlannerConfig` is also the schema of the ``planner`` config group of the CLIs
 (``python -m primer_il.evaluate planner=parm_star planner.num_trajs=6``). The student's options
 (the repairs, the mirror, the companions, the precision) are refused with an expert, which has no
-candidates to repair; the cost options (``weights``, ``prediction_margin``, ``fov_y_deg``) go to the
+candidates to repair; the cost options (``weights``, ``prediction_margin``, ``elliptic_fov``) go to the
 expert's objective or to the student's selection.
 """
 
@@ -20,6 +20,7 @@ from pathlib import Path
 from omegaconf import OmegaConf
 
 from experts.config import ExpertConfig
+from primer_env.config import EnvConfig
 from primer_env.core.cost import CostWeights
 from primer_il.evaluation import Planner
 from primer_il.inference import DEFAULT_PRECISION
@@ -50,7 +51,9 @@ class PlannerConfig:
         companions: further students' checkpoints (``None``: the shipped companion; ``[]``: none).
         weights: cost weights replacing the planner's (the expert's objective, or the selection's).
         prediction_margin: the obstacles' extra inflation (m) for prediction error.
-        fov_y_deg: measure the FOV term in the frustum's elliptic cone (``None``: the circular one).
+        elliptic_fov: measure the FOV term in the frustum's elliptic cone (``None``: the planner's own).
+        device: where the student's networks run: ``cpu`` (default), ``cuda`` or ``auto``
+            (fp32 only on a GPU; :class:`~primer_il.inference.InferencePolicy`).
     """
 
     name: str = "primer"
@@ -68,26 +71,31 @@ class PlannerConfig:
     companions: list[str] | None = None
     weights: WeightOverrides = field(default_factory=WeightOverrides)
     prediction_margin: float | None = None
-    fov_y_deg: float | None = None
+    elliptic_fov: bool | None = None
+    device: str = "cpu"
 
 
-def build_planner(config: PlannerConfig | str = "primer", **fields: object) -> Planner:
+def build_planner(
+    config: PlannerConfig | str = "primer", env: EnvConfig | None = None, **fields: object
+) -> Planner:
     """The planner ``config`` names (a :class:`PlannerConfig`, or a name), with ``fields`` replacing
-    its fields; raises ``ValueError`` naming a bad field, ``FileNotFoundError`` for a missing
-    checkpoint."""
+    its fields, planning for ``env``'s drone (its camera, limits and size; default: the drone's
+    defaults, :mod:`primer_env.core.vehicle`); raises ``ValueError`` naming a bad field,
+    ``FileNotFoundError`` for a missing checkpoint."""
     cfg = PlannerConfig(name=config) if isinstance(config, str) else config
     if isinstance(fields.get("weights"), dict):
         fields["weights"] = WeightOverrides(**fields["weights"])
     cfg = dataclasses.replace(cfg, **fields)
     if cfg.name not in PLANNERS:
         raise ValueError(f"planner must be one of {PLANNERS}, got {cfg.name!r}")
-    return _student(cfg) if cfg.name == "primer" else _expert(cfg)
+    env = env or EnvConfig()
+    return _student(cfg, env) if cfg.name == "primer" else _expert(cfg, env)
 
 
 def expert_config(config: PlannerConfig | str) -> ExpertConfig:
     """The expert ``parm`` or ``parm_star`` as :func:`build_planner` flies it: its file in
     ``configs/expert/``, ``num_trajs`` solutions per replan (default 1), and the config's
-    ``weights``, ``prediction_margin`` and ``fov_y_deg`` where given."""
+    ``weights``, ``prediction_margin`` and ``elliptic_fov`` where given."""
     cfg = PlannerConfig(name=config) if isinstance(config, str) else config
     if cfg.name not in ("parm", "parm_star"):
         raise ValueError(f"expert must be 'parm' or 'parm_star', got {cfg.name!r}")
@@ -99,18 +107,20 @@ def expert_config(config: PlannerConfig | str) -> ExpertConfig:
 
 def _cost_options(cfg: PlannerConfig) -> dict[str, float]:
     """The ``ExpertConfig`` fields ``cfg`` gives (``None``: keep the planner's own)."""
-    options = {"prediction_margin": cfg.prediction_margin, "fov_y_deg": cfg.fov_y_deg}
+    options = {"prediction_margin": cfg.prediction_margin, "elliptic_fov": cfg.elliptic_fov}
     return {name: value for name, value in options.items() if value is not None}
 
 
-def _student(cfg: PlannerConfig) -> Planner:
+def _student(cfg: PlannerConfig, env: EnvConfig) -> Planner:
     from primer_il.checkpoint import load_policy
     from primer_il.planner import CLEARANCE, COMPANIONS, MIRROR, REFINE, SMOOTHING, StudentPlanner
 
     weights, options = given(cfg.weights), _cost_options(cfg)
     selection = None
     if weights or options:
-        selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights), **options)
+        selection = ExpertConfig(weights=dataclasses.replace(CostWeights(), **weights), **options).for_env(
+            env
+        )
     policy = load_policy(cfg.checkpoint)
     k = policy.config.num_candidates
     if cfg.num_trajs is not None and cfg.num_trajs != k:
@@ -132,17 +142,18 @@ def _student(cfg: PlannerConfig) -> Planner:
         refine=REFINE if cfg.refine is None else cfg.refine,
         clearance=CLEARANCE if cfg.clearance is None else cfg.clearance,
         companions=[load_policy(Path(path)) for path in companions],
+        device=cfg.device,
     )
 
 
-def _expert(cfg: PlannerConfig) -> Planner:
+def _expert(cfg: PlannerConfig, env: EnvConfig) -> Planner:
     from experts.expert import Expert
     from experts.planner import ExpertPlanner
 
     student_only = {
         f.name
         for f in dataclasses.fields(PlannerConfig)
-        if f.name not in ("name", "num_trajs", "weights", "prediction_margin", "fov_y_deg")
+        if f.name not in ("name", "num_trajs", "weights", "prediction_margin", "elliptic_fov")
     }
     default = PlannerConfig(name=cfg.name)
     changed = sorted(name for name in student_only if getattr(cfg, name) != getattr(default, name))
@@ -151,4 +162,4 @@ def _expert(cfg: PlannerConfig) -> Planner:
             f"{', '.join(changed)} set for planner {cfg.name}: these are options of the student "
             "(planner=primer); leave them unset for an expert"
         )
-    return ExpertPlanner(Expert(expert_config(cfg)))
+    return ExpertPlanner(Expert(expert_config(cfg).for_env(env)))

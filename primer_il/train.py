@@ -16,6 +16,7 @@ progress bars). A bad key or value stops the run at start with one line naming i
 from __future__ import annotations
 
 import functools
+import json
 import logging
 import shutil
 import sys
@@ -29,9 +30,10 @@ from tqdm import tqdm
 
 from experts.expert import Expert
 from primer_il.checkpoint import CorruptCheckpointError
-from primer_il.config import GROUPS, TrainConfig, register, settings_from
+from primer_il.config import GROUPS, TrainConfig, override_lines, register, settings_from
 from primer_il.dagger import DaggerRun, TrainSettings
 from primer_il.dataset import CorruptShardError
+from primer_il.device import describe
 from primer_il.executors import ExecutorConfig, make_executor
 from primer_il.overrides import ConfigError, preflight
 from primer_il.paths import config_dir
@@ -56,6 +58,9 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
     executor = make_executor(executor_cfg, functools.partial(Expert, settings.expert))
     try:
         run = DaggerRun(settings, out_dir, executor)
+        _say(f"training on {describe(run.device)}")
+        for line in override_lines(settings):
+            _say(line)
         # Two event streams, so that a killed round is never plotted twice. The per-batch losses
         # (step: optimizer step) are flushed before each round is recorded complete, and those
         # after the last complete batch (run.state["step"]) are purged. The per-round figures
@@ -114,17 +119,31 @@ def _round_line(h: dict) -> str:
 @hydra.main(version_base=None, config_path=CONFIG_DIR, config_name="train")
 def _hydra_main(cfg: DictConfig) -> None:
     try:
-        settings, executor_cfg, threads = settings_from(cfg)
+        settings, executor_cfg, threads = settings_from(cfg, HydraConfig.get().overrides.task)
     except ValueError as exc:
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(2)
     torch.set_num_threads(threads)
+    out_dir = HydraConfig.get().runtime.output_dir
     try:
-        train(settings, executor_cfg, HydraConfig.get().runtime.output_dir, OmegaConf.to_yaml(cfg))
+        train(settings, executor_cfg, out_dir, OmegaConf.to_yaml(cfg))
     except (CorruptShardError, CorruptCheckpointError) as exc:
         # Training on damaged data would be silent; stop and say which file to look at.
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(1)
+    except KeyboardInterrupt:
+        print(f"\nprimer_il.train: interrupted; {_kept(Path(out_dir))}", file=sys.stderr)
+        sys.exit(130)
+
+
+def _kept(out_dir: Path) -> str:
+    """What an interrupted run left, and the command that continues it."""
+    try:
+        done = json.loads((out_dir / "state.json").read_text())["completed_rounds"]
+    except (OSError, ValueError, KeyError):
+        done = 0
+    kept = f"rounds 0..{done - 1} are kept" if done else "no round was complete"
+    return f"{kept} in {out_dir}; continue with: python -m primer_il.train resume={out_dir}"
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -46,6 +46,7 @@ def fit(
     if num == 0:
         raise ValueError("no labeled samples to train on (every expert label failed)")
     policy.train()
+    device = next(policy.parameters()).device
     last: dict[str, list[float]] = {}
     steps_per_epoch = -(-num // batch_size)
     step, total_steps = 0, epochs * steps_per_epoch
@@ -57,6 +58,7 @@ def fit(
             batch = {k: v[idx] for k, v in data.items()}
             if mirror_prob > 0.0:
                 batch = mirror(batch, torch.from_numpy(rng.random(len(idx)) < mirror_prob))
+            batch = {k: v.to(device) for k, v in batch.items()}  # the data stay on the CPU
             pred = policy({k: batch[k] for k in OBS_KEYS})
             terms = hungarian_loss(pred, batch["expert_actions"], batch["expert_mask"], alpha, pos_weight)
             if lr_at is not None:

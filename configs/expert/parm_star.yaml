@@ -1,4 +1,5 @@
-# PARM*: total time and separating planes are decision variables.
+# PARM*: total time and separating planes are decision variables. The drone's camera, limits and
+# size are the env's (primer_env.core.vehicle; expert.FIELD=... overrides them, logged).
 variant: parm_star
 num_trajs: 1            # the paper's "# trajs": 1 or 6
 extra_guesses: 4        # more guesses tried when some fail
@@ -8,18 +9,11 @@ weights:                # panther.yaml's, but time (0.001 there): see CostWeight
   fov: 100.0
   final: 100.0
   time: 2.0
-limits:                 # the paper's benchmark limits (per axis)
-  v: 2.0                # m/s
-  a: 10.0               # m/s^2
-  j: 30.0               # m/s^3
-  yaw_rate: 6.28        # rad/s
 planning_radius: 10.0   # m
-drone_size: 0.2         # m, full edge
 margin: 0.15            # m, localization bounds + prediction-fit error
 prediction_margin: 0.0  # m, obstacles only: the tracks' prediction error (see ExpertConfig)
 time_factor: 1.1        # PARM only
-fov_x_deg: 76.0
-fov_y_deg: null         # null: the FOV term's circular cone (docs/design.md); 47: the frustum's elliptic cone
+elliptic_fov: false     # true: the FOV term in the frustum's elliptic cone (docs/design.md)
 fov_samples: 29         # Simpson samples (odd; the original used 28)
 obstacle_samples: 2     # per segment, each swept over its share of the segment
 max_iter: 200

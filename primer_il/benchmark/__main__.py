@@ -25,14 +25,23 @@ from pathlib import Path
 from omegaconf import OmegaConf
 from tqdm import tqdm
 
+from primer_env.config import EnvConfig
 from primer_il.benchmark import figures, report, video
 from primer_il.benchmark.config import BenchmarkConfig, SuiteSettings, env_kwargs, settings, student_config
 from primer_il.benchmark.episodes import EpisodeLog, check_flown_with, flown_with
 from primer_il.benchmark.suites import SUITES, SuiteResult
-from primer_il.overrides import ConfigError, compose_checked
+from primer_il.overrides import ConfigError, cli_flags, compose_checked
 from primer_il.paths import config_dir, results_dir
 
 CONFIG_DIR = str(config_dir() / "benchmark")
+
+
+class Interrupted(Exception):
+    """Ctrl-C during a run: its finished episodes are in ``out``'s log, and a resume flies the rest."""
+
+    def __init__(self, out: Path, episodes: int) -> None:
+        super().__init__(str(out))
+        self.out, self.episodes = out, episodes
 
 
 def compose_config(args: list[str]) -> BenchmarkConfig:
@@ -55,8 +64,12 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult, bool]:
     log = EpisodeLog(out / "episodes.jsonl")
     print(f"benchmark {s.name}: {out} ({len(log)} episodes already done; resume with run_dir={out})")
     bar = tqdm(desc=s.name, unit=" ep", dynamic_ncols=True)
-    result = SUITES[s.name](s, log, lambda what: (bar.set_postfix_str(what[-40:]), bar.update()))
-    bar.close()
+    try:
+        result = SUITES[s.name](s, log, lambda what: (bar.set_postfix_str(what[-40:]), bar.update()))
+    except KeyboardInterrupt:
+        raise Interrupted(out, len(log)) from None
+    finally:
+        bar.close()
     written = _figures(s, result, out)
     report.write(out, s, result, command, written)
     if s.publish:
@@ -76,8 +89,9 @@ def _figures(s: SuiteSettings, result: SuiteResult, out: Path) -> list[str]:
 
         cell = s.cells[-1]  # the largest environment of the suite
         fields = {k: v for k, v in cell.items() if k != "label"}
-        planner = build_planner(student_config(s))
-        video.record(planner, env_kwargs(s.env, **fields), s.seeds[0], out / "exchange.gif")
+        kwargs = env_kwargs(s.env, **fields)
+        planner = build_planner(student_config(s), EnvConfig(**kwargs))
+        video.record(planner, kwargs, s.seeds[0], out / "exchange.gif")
         written.append(str(out / "exchange.gif"))
     return written
 
@@ -91,13 +105,25 @@ def reproducing_command(args: list[str]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else argv
-    command = reproducing_command(args)
     try:
+        args = cli_flags(
+            args, "primer_il.benchmark", __doc__, CONFIG_DIR, "benchmark", BenchmarkConfig, ("suite",)
+        )
+        if args is None:
+            return
+        command = reproducing_command(args)
         cfg = compose_config(args)
         out, result, published = run(cfg, command.strip())
     except (ConfigError, ValueError, FileNotFoundError) as exc:
         print(f"primer_il.benchmark: error: {exc}", file=sys.stderr)
         sys.exit(2)
+    except Interrupted as stop:
+        print(
+            f"primer_il.benchmark: interrupted; {stop.episodes} finished episodes are kept in {stop.out}; "
+            f"continue with: {reproducing_command(args)} run_dir={stop.out}",
+            file=sys.stderr,
+        )
+        sys.exit(130)
     print(report.markdown_table(report.main_columns(result), result.rows))
     for title, table in report.further_tables(result):
         print(f"\n{title}:\n{table}")

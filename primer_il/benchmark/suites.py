@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 import primer_env
+from primer_env.config import EnvConfig
 from primer_env.core.metrics import STALE_TRACK_AGE
 from primer_il.benchmark.config import PlannerSpec, SuiteSettings, env_kwargs, student_config
 from primer_il.benchmark.episodes import EpisodeLog
@@ -83,7 +84,7 @@ def fly_cell(
     todo = [seed for seed in s.seeds if log.get(key, seed) is None]
     if todo:
         config = student_config(s) if spec.name == "primer" else spec.name
-        planner = build_planner(config, num_trajs=spec.trajs)
+        planner = build_planner(config, EnvConfig(**env_fields), num_trajs=spec.trajs)
 
         statuses = getattr(planner, "solve_statuses", None)  # an expert's IPOPT runs by status
 
@@ -294,12 +295,13 @@ def speed(s: SuiteSettings, log: EpisodeLog, progress: Progress) -> SuiteResult:
     alike and the ratio holds; timed one after the other, a drift between the phases moved it.
     The student is run once untimed before it is timed on each observation (see below)."""
     torch.set_num_threads(1)
-    student = build_planner(student_config(s))
+    env = EnvConfig(**env_kwargs(s.env))
+    student = build_planner(student_config(s), env)
     # Decision states of PRIMER-flown episodes of the suite's scenario.
     state_seeds: list[int] = []
     observations = decision_states(env_kwargs(s.env), s.observations, s.seed, student, state_seeds)
     student.warm_up({str(i): o for i, o in enumerate(observations[:3])})
-    experts = {trajs: build_planner("parm_star", num_trajs=trajs).expert for trajs in s.expert_trajs}
+    experts = {trajs: build_planner("parm_star", env, num_trajs=trajs).expert for trajs in s.expert_trajs}
     for expert in experts.values():
         expert.solve(observations[0])  # builds the NLPs (once per problem shape)
     student_ms: list[float] = []
@@ -356,11 +358,11 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
     submitted plan. A collision does not end the episode here: it would cut the timing short to
     the crowded first seconds (the 8-drone exchange of seed 3,000,000,000 hits an obstacle at
     3.3 s), and the figure would depend on when it happened."""
-    planner = build_planner(student_config(s))
     fields = {**s.env, "scenario": "position_exchange", "num_drones": n, "num_obstacles": 2,
               "radius": _radius(s, n), "max_time": s.swarm_time,
               "terminate_on_collision": False}  # fmt: skip
     env = primer_env.parallel_env(**env_kwargs(fields))
+    planner = build_planner(student_config(s), env.unwrapped.config)
     obs, infos = env.reset(seed=s.seed)
     planner.warm_up(obs)
     decon = dict(zip(env.possible_agents, env.unwrapped.swarm.decon, strict=True))

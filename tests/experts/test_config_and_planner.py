@@ -34,8 +34,8 @@ def test_config_files_build_the_expert(name: str) -> None:
         ({"prediction_margin": -0.1}, "prediction_margin"),
         ({"time_factor": 0.5}, "time_factor"),
         ({"fov_y_deg": 0.0}, "fov_y_deg"),
-        ({"fov_y_deg": "47"}, "fov_y_deg"),
-        ({"fov_y_deg": True}, "fov_y_deg"),
+        ({"fov_y_deg": 180.0}, "fov_y_deg"),
+        ({"elliptic_fov": "yes"}, "elliptic_fov"),
         ({"colour": 1}, "colour"),
     ],
 )

@@ -119,11 +119,11 @@ def test_fov_term_prefers_keeping_the_obstacles_in_view() -> None:
 
 def test_the_elliptic_fov_term_counts_an_obstacle_above_the_view_as_out_of_it() -> None:
     """A drone hovering 1.5 m below and 2 m behind an obstacle, looking at it (elevation 37 deg):
-    inside the circular cone (half-angle 38 deg), above the 47 deg frustum. With ``fov_y_deg`` the
-    term pays for it; level with the camera both terms agree."""
+    inside the circular cone (half-angle 38 deg), above the 47 deg frustum. With ``elliptic_fov``
+    the term pays for it; level with the camera both terms agree."""
     terms = {}
     for fov_y in (None, 47.0):
-        ex = Expert(ExpertConfig(fov_y_deg=fov_y))
+        ex = Expert(ExpertConfig(elliptic_fov=fov_y is not None))
         nlp = ex.nlp(1, 0)
         x = np.concatenate([np.zeros(15), np.zeros(6), [3.0], np.zeros(nlp.num_x - 22)])
         for name, height in (("above", 1.5), ("level", 0.0)):
@@ -178,3 +178,31 @@ def test_infeasible_scene_is_reported() -> None:
     assert label.status == "infeasible" and not label.ok
     assert all(s == "infeasible" for s in label.statuses)  # every guess ends infeasible, none times out
     assert np.all(np.isfinite(label.actions)) and np.all(np.isfinite(label.costs))
+
+
+def test_the_k_trajectories_of_a_label_are_k_distinct_ones_or_it_says_why() -> None:
+    from experts.expert import DISTINCT_M, distinct
+
+    label = Expert(ExpertConfig(variant="parm_star", num_trajs=6)).solve(scene(3)[1])
+    assert label.ok
+    for i in range(len(label.actions)):
+        for j in range(i):
+            assert distinct(label.actions[i], label.actions[j]), (i, j)
+    assert (len(label.actions) == 6) == (label.fewer == ""), label.fewer
+    if label.fewer:
+        assert f"{len(label.actions)} distinct trajectories of the 6 asked" in label.fewer
+        assert f"within {DISTINCT_M} m" in label.fewer
+
+
+def test_distinct_means_a_control_point_or_the_total_time_apart() -> None:
+    from experts.expert import DISTINCT_M, DISTINCT_TIME, distinct
+    from primer_env.core.trajectory import POS_SCALE, action_from_duration
+
+    a = np.zeros(22)
+    a[21] = action_from_duration(3.0)
+    near, far, later = a.copy(), a.copy(), a.copy()
+    near[3:6] += 0.5 * DISTINCT_M / POS_SCALE / np.sqrt(3)  # q4 moved by half the threshold
+    far[12] += 2 * DISTINCT_M / POS_SCALE  # q7 moved by twice it
+    later[21] = action_from_duration(3.0 + 2 * DISTINCT_TIME)
+    assert not distinct(a, a) and not distinct(a, near)
+    assert distinct(a, far) and distinct(a, later)

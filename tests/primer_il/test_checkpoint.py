@@ -53,4 +53,4 @@ def test_the_cli_names_an_unknown_option_and_ships_nothing(tmp_path):
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert proc.returncode != 0
-    assert "unknown option '--fp16'" in proc.stderr and "usage:" in proc.stderr
+    assert "unrecognized arguments: --fp16" in proc.stderr and "usage:" in proc.stderr

@@ -110,14 +110,14 @@ def test_the_mirror_option_reaches_the_network_from_its_config():
 
 def test_the_elliptic_fov_term_reaches_the_selection_and_the_experts():
     assert build_planner(PlannerConfig()).selection_config is None  # the selection's default: circular
-    student = build_planner(PlannerConfig(fov_y_deg=47.0))
-    assert student.selection_config.fov_y_deg == 47.0
+    student = build_planner(PlannerConfig(elliptic_fov=True))
+    assert student.selection_config.fov_cone_y == 47.0
     assert student.selection_config.prediction_margin == ExpertConfig().prediction_margin
-    expert = build_planner(PlannerConfig(name="parm_star", fov_y_deg=47.0))
-    assert expert.expert.cfg.fov_y_deg == 47.0
-    assert build_planner(PlannerConfig(name="parm")).expert.cfg.fov_y_deg is None
-    with pytest.raises(ValueError, match="fov_y_deg"):
-        build_planner(PlannerConfig(fov_y_deg=200.0))
+    expert = build_planner(PlannerConfig(name="parm_star", elliptic_fov=True))
+    assert expert.expert.cfg.fov_cone_y == 47.0
+    assert build_planner(PlannerConfig(name="parm")).expert.cfg.fov_cone_y is None
+    with pytest.raises(ValueError, match="elliptic_fov"):
+        build_planner(PlannerConfig(elliptic_fov="maybe"))
 
 
 def test_a_prediction_margin_reaches_the_selection_and_the_experts():

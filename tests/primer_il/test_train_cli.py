@@ -38,28 +38,58 @@ def test_a_tiny_run_writes_everything(tiny_run):
     assert (run / ".hydra" / "config.yaml").exists()
     log = (run / "train.log").read_text()
     assert "round 0: beta 1.00" in log and "round 1: beta 0.00" in log and "final policy: round" in log
+    assert "training on cpu" in log or "training on cuda" in log
     assert "[tensorboard]" not in log
+
+
+def _started_until_round_0(run, **popen) -> subprocess.Popen:
+    """A tiny run in ``run``, started in the background and left running once round 0 is complete."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "primer_il.train", *TINY, f"hydra.run.dir={run}"],
+        stdout=subprocess.DEVNULL,
+        **popen,
+    )
+    state_path = run / "state.json"
+    deadline = time.monotonic() + 240
+    while not (state_path.exists() and json.loads(state_path.read_text())["completed_rounds"] >= 1):
+        assert proc.poll() is None, "the run ended before round 0 was seen complete"
+        assert time.monotonic() < deadline, "round 0 did not complete in time"
+        time.sleep(0.2)
+    return proc
 
 
 def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
     reference, _ = tiny_run
     run = tmp_path / "run"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "primer_il.train", *TINY, f"hydra.run.dir={run}"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-    )  # fmt: skip
-    state_path = run / "state.json"
-    deadline = time.monotonic() + 240
-    while not (state_path.exists() and json.loads(state_path.read_text())["completed_rounds"] >= 1):
-        assert proc.poll() is None, "the run ended before it could be killed"
-        assert time.monotonic() < deadline, "round 0 did not complete in time"
-        time.sleep(0.2)
+    proc = _started_until_round_0(run, stderr=subprocess.DEVNULL)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert json.loads(state_path.read_text())["completed_rounds"] == 1
+    assert json.loads((run / "state.json").read_text())["completed_rounds"] == 1
     resumed = train_cli(f"resume={run}", timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert "resuming" in resumed.stdout
+    assert_same_run(run, reference)
+
+
+def _ctrl_c_as_in_a_terminal() -> None:
+    """A process started in the background (CI, a shell's ``&``) inherits SIGINT ignored, and Python
+    then never raises KeyboardInterrupt; a terminal's Ctrl-C reaches a process that does not."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def test_ctrl_c_says_what_was_kept_and_the_resume_continues_it(tiny_run, tmp_path):
+    reference, _ = tiny_run
+    run = tmp_path / "run"
+    proc = _started_until_round_0(run, stderr=subprocess.PIPE, text=True, preexec_fn=_ctrl_c_as_in_a_terminal)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-3000:]
+    assert "Traceback" not in stderr, stderr[-3000:]
+    last = stderr.strip().splitlines()[-1]
+    assert last.startswith("primer_il.train: interrupted; rounds 0..0 are kept in"), last
+    assert last.endswith(f"continue with: python -m primer_il.train resume={run}"), last
+    resumed = train_cli(f"resume={run}", timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert_same_run(run, reference)
 
 
@@ -81,6 +111,7 @@ def test_a_killed_run_resumes_with_the_same_data(tiny_run, tmp_path):
         ("dagger.refine=maybe", "dagger.refine"),
         ("dagger.refit_epochs=-1", "dagger.refit_epochs"),
         ("mix=nope", "mix"),
+        ("device=tpu", "device"),
         ("mix.variants=[{scenario: nope}]", "mix.variants[0]"),
     ],
 )
