@@ -19,11 +19,12 @@ setup: $(STAMP)
 train: $(STAMP)
 	$(BIN)/python -m primer_il.train
 
-# The tests run on every core (pytest-xdist): on 2 cores in about half the serial time.
+# The tests run on every core (pytest-xdist); worksteal keeps both busy to the end, where the
+# longest tests (the crash-recovery runs, the wheel) would otherwise leave one core idle.
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/python -m pytest -n auto
+	$(BIN)/python -m pytest -n auto --dist worksteal
 
 lint: $(STAMP)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

@@ -1,24 +1,30 @@
 """Every command-line tool answers ``--help`` (exit 0, no traceback, its own options only), and the
 Hydra flags reach ``primer_il.train``.
 
-The tools run as users run them, in subprocesses from a directory outside the repository, all at
-once (each spends most of its time importing torch).
+The tools that compose a Hydra config run as users run them, in subprocesses from a directory
+outside the repository, all at once (each spends most of its time importing torch); the argparse
+tools run as ``python -m`` runs them, through ``runpy``, in this process.
 """
 
 from __future__ import annotations
 
+import runpy
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
-#: Each tool, and a phrase its help must hold.
-TOOLS = {
+#: The tools that compose a config from configs/, and a phrase their help must hold.
+COMPOSING = {
     "primer_il.train": "Config groups: env",
     "primer_il.evaluate": "planner (group): parm, parm_star, primer",
     "primer_il.benchmark": "suite (group): paper_multi, paper_single, scale, speed",
     "primer_il.export": "format",
+}
+#: The argparse tools.
+ARGPARSE = {
     "primer_il.compare": "usage:",
     "primer_il.regret": "usage:",
     "primer_il.checkpoint": "--companion",
@@ -49,15 +55,26 @@ def _run_all(commands: dict[str, list[str]], cwd: Path) -> dict[str, subprocess.
 
 @pytest.fixture(scope="module")
 def helps(tmp_path_factory) -> dict[str, subprocess.CompletedProcess]:
-    return _run_all({tool: [tool, "--help"] for tool in TOOLS}, tmp_path_factory.mktemp("elsewhere"))
+    return _run_all({tool: [tool, "--help"] for tool in COMPOSING}, tmp_path_factory.mktemp("elsewhere"))
 
 
-@pytest.mark.parametrize("tool", sorted(TOOLS))
+@pytest.mark.parametrize("tool", sorted(COMPOSING))
 def test_help_exits_0_without_a_traceback(helps, tool):
     proc = helps[tool]
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "Traceback" not in proc.stdout + proc.stderr
-    assert TOOLS[tool] in proc.stdout, proc.stdout[:2000]
+    assert COMPOSING[tool] in proc.stdout, proc.stdout[:2000]
+
+
+@pytest.mark.parametrize("tool", sorted(ARGPARSE))
+def test_an_argparse_tools_help_exits_0(tool, monkeypatch, capsys):
+    monkeypatch.setattr(sys, "argv", [tool, "--help"])
+    with pytest.raises(SystemExit) as stop, warnings.catch_warnings():
+        # runpy warns when the module was imported before (by another test): harmless here.
+        warnings.simplefilter("ignore", RuntimeWarning)
+        runpy.run_module(tool, run_name="__main__", alter_sys=True)
+    assert stop.value.code in (0, None)
+    assert ARGPARSE[tool] in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("tool", sorted(FOREIGN))

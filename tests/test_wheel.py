@@ -91,10 +91,9 @@ def test_an_installed_wheel_works_from_another_directory(tmp_path):
     where = _run(python, cwd, "-c", "import primer_env, experts, primer_il; print(primer_il.__file__)")
     assert "site-packages" in where and str(ROOT) not in where, where
 
+    # The configs from the wheel: train's here, evaluate's and the benchmark's in their runs below.
     assert "Config groups" in _run(python, cwd, "-m", "primer_il.train", "--help")
     assert "dagger:" in _run(python, cwd, "-m", "primer_il.train", "--cfg", "job")
-    assert "planner (group)" in _run(python, cwd, "-m", "primer_il.evaluate", "--help")
-    assert "suite (group)" in _run(python, cwd, "-m", "primer_il.benchmark", "--help")
 
     code = (
         "from primer_il.planners import build_planner\n"
