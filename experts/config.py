@@ -181,3 +181,11 @@ def planning_config(
             ".for_env(env.unwrapped.config), or pass overrides=(...) to plan for another drone on purpose"
         )
     return config
+
+
+def override_lines(config: ExpertConfig, env: EnvConfig) -> list[str]:
+    """One log line per drone setting in which ``config`` plans, on purpose, apart from ``env``."""
+    return [
+        f"explicit override: the expert plans with {name}={mine:g}, the env flies {theirs:g}"
+        for name, (mine, theirs) in config.physical_mismatches(env).items()
+    ]

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from experts.config import planning_config
+from experts.config import override_lines, planning_config
 from experts.expert import Expert, Label
 
 _LOG = logging.getLogger(__name__)
@@ -65,8 +65,6 @@ class ExpertPlanner:
         if env_config is self._checked:
             return
         planning_config(self.expert.cfg, env_config, self.overrides)
-        for name, (mine, theirs) in self.expert.cfg.physical_mismatches(env_config).items():
-            _LOG.warning(
-                "explicit override: the expert plans with %s=%g, the env flies %g", name, mine, theirs
-            )
+        for line in override_lines(self.expert.cfg, env_config):
+            _LOG.warning(line)
         self._checked = env_config

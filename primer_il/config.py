@@ -71,14 +71,6 @@ def register() -> None:
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
 
 
-def override_lines(settings: TrainSettings) -> list[str]:
-    """One log line per physical setting that the expert keeps, on purpose, apart from the env's."""
-    return [
-        f"explicit override: the expert plans with {name}={mine:g}, the env flies {theirs:g}"
-        for name, (mine, theirs) in settings.expert.physical_mismatches(settings.env).items()
-    ]
-
-
 def settings_from(
     cfg: DictConfig, overrides: Collection[str] = ()
 ) -> tuple[TrainSettings, ExecutorConfig, int]:

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from experts.config import PHYSICAL, ExpertConfig
+from experts.config import PHYSICAL, ExpertConfig, planning_config
 from primer_env.config import EnvConfig
 from primer_il import checkpoint
 from primer_il.collect import collect
@@ -203,12 +203,7 @@ class TrainSettings:
                     f"{name} differs from env in {', '.join(differ)}: one expert labels every environment "
                     "of a run, so they share the drone's camera, limits and size"
                 )
-        unasked = sorted(set(self.expert.physical_mismatches(self.env)) - set(self.expert_overrides))
-        if unasked:
-            raise ValueError(
-                f"expert {', '.join(unasked)} differ from the env's: build the expert with "
-                "ExpertConfig.for_env(env), or list them in expert_overrides"
-            )
+        planning_config(self.expert, self.env, self.expert_overrides)  # the expert's drone is env's
         if self.expert.num_trajs > self.policy.num_candidates:
             raise ValueError(
                 f"expert.num_trajs ({self.expert.num_trajs}) must not exceed policy.num_candidates "

@@ -28,9 +28,10 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from experts.config import override_lines
 from experts.expert import Expert
 from primer_il.checkpoint import CorruptCheckpointError
-from primer_il.config import GROUPS, TrainConfig, override_lines, register, settings_from
+from primer_il.config import GROUPS, TrainConfig, register, settings_from
 from primer_il.dagger import DaggerRun, TrainSettings
 from primer_il.dataset import CorruptShardError
 from primer_il.device import describe
@@ -59,7 +60,7 @@ def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, c
     try:
         run = DaggerRun(settings, out_dir, executor)
         _say(f"training on {describe(run.device)}")
-        for line in override_lines(settings):
+        for line in override_lines(settings.expert, settings.env):
             _say(line)
         # Two event streams, so that a killed round is never plotted twice. The per-batch losses
         # (step: optimizer step) are flushed before each round is recorded complete, and those

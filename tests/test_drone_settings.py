@@ -8,11 +8,12 @@ import pytest
 
 import primer_env
 from experts import Expert, ExpertConfig
+from experts.config import override_lines
 from experts.planner import ExpertPlanner
 from primer_env.config import EnvConfig
 from primer_env.core.camera import Camera
 from primer_env.core.vehicle import CAMERA, DRONE_SIZE, LIMITS
-from primer_il.config import TrainConfig, override_lines, settings_from
+from primer_il.config import TrainConfig, settings_from
 from primer_il.evaluate import config_from_args, make_planner
 from primer_il.overrides import compose_checked
 from primer_il.paths import CONFIG_DIR
@@ -46,7 +47,7 @@ def test_the_env_the_camera_and_the_expert_default_to_the_same_drone():
 def test_training_with_another_camera_labels_with_it():
     settings = _train("env.fov_x_deg=90")
     assert settings.expert.fov_x_deg == settings.eval_env.fov_x_deg == 90.0
-    assert settings.expert_overrides == () and override_lines(settings) == []
+    assert settings.expert_overrides == () and override_lines(settings.expert, settings.env) == []
     # An obstacle 41 deg off the axis: outside the 76 deg camera's cone, inside the 90 deg one's.
     assert _fov_term(ExpertConfig(), 41.0) > 0.0 > _fov_term(settings.expert, 41.0)
 
@@ -56,7 +57,7 @@ def test_an_expert_setting_given_on_purpose_is_kept_and_logged():
     assert settings.expert.fov_x_deg == 60.0 and settings.expert.limits.v == 3.0
     assert settings.expert.limits.a == settings.env.a_max  # the limits not given follow the env
     assert set(settings.expert_overrides) == {"fov_x_deg", "limits.v"}
-    assert override_lines(settings) == [
+    assert override_lines(settings.expert, settings.env) == [
         "explicit override: the expert plans with fov_x_deg=60, the env flies 90",
         "explicit override: the expert plans with limits.v=3, the env flies 2",
     ]
