@@ -14,6 +14,7 @@ defaults:
 seed: 0
 torch_threads: 2       # torch threads in the main process (training, the student's forward)
 device: auto           # where the network trains: auto (a GPU when torch sees one) | cpu | cuda
+rebuild_manifest: false  # with resume=RUN_DIR: list the run's shards again from the files on disk
 eval_env:              # held-out evaluation after every round (seeds from dagger.eval_seed)
   scenario: single_trefoil
   max_time: 15.0

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from primer_env.bounds import LIMIT_NAMES, check
 from primer_env.core.camera import GRAVITY
 from primer_env.core.cost import CostWeights
 from primer_env.core.metrics import DynamicLimits
@@ -74,6 +75,10 @@ class ExpertConfig:
         obstacle_samples: obstacle positions per segment in the separation constraints (each
             inflated by the obstacle's motion over its share of the segment).
         max_iter / max_cpu_time: IPOPT budget per solve (iterations, seconds).
+        deadline: wall-clock seconds one ``Expert.solve`` call may take in all, building a new
+            problem shape and every guess's solve included (:mod:`experts.deadline`); at the
+            deadline the call returns what it has, or status ``timeout``. 10 s: a solve takes
+            0.05-1 s, the build of the largest shapes of the paper's scenes about 5 s.
         tol: IPOPT's convergence tolerance.
     """
 
@@ -95,13 +100,14 @@ class ExpertConfig:
     max_iter: int = 200
     max_cpu_time: float = 1.0
     tol: float = 1e-6
+    deadline: float = 10.0
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if not isinstance(self.num_trajs, int) or self.num_trajs < 1:
             raise ValueError(f"num_trajs must be an integer >= 1, got {self.num_trajs!r}")
-        positive = ("planning_radius", "drone_size", "time_factor", "max_cpu_time", "tol")
+        positive = ("planning_radius", "drone_size", "time_factor", "max_cpu_time", "tol", "deadline")
         for name in positive:
             val = getattr(self, name)
             if not (np.isfinite(val) and val > 0):
@@ -126,6 +132,10 @@ class ExpertConfig:
             raise ValueError(f"extra_guesses must be an integer >= 0, got {self.extra_guesses!r}")
         if self.obstacle_samples < 1 or self.max_iter < 1:
             raise ValueError("obstacle_samples and max_iter must be >= 1")
+        for name in ("drone_size", "margin", "prediction_margin", "planning_radius", "deadline"):
+            check("", name, getattr(self, name))
+        for name, env_name in LIMIT_NAMES.items():
+            check("limits.", name, getattr(self.limits, name), bound=env_name)
 
     @property
     def fov_cone_y(self) -> float | None:

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from experts.config import ExpertConfig
+from experts.deadline import DeadlineExceeded, Worker
 from experts.guesses import (
     MAX_GUESSES,
     guess_ctrl,
@@ -78,12 +79,17 @@ class Expert:
     """PARM or PARM* (``config.variant``), with one compiled NLP per (obstacles, agents) shape.
 
     ``solve`` never raises on bad input or solver trouble: it returns a :class:`Label` with
-    status ``error`` and a message, so a labeling worker survives.
+    status ``error`` and a message, so a labeling worker survives. It returns by its deadline
+    (``config.deadline``), with the solutions found by then or status ``timeout``.
     """
 
     def __init__(self, config: ExpertConfig | None = None) -> None:
         self.cfg = config or ExpertConfig()
         self._nlps: dict[tuple[int, int], TrajectoryNLP] = {}
+        self._worker: Worker | None = None  # made on first use: a thread does not pickle
+
+    def __getstate__(self) -> dict:
+        return {"cfg": self.cfg, "_nlps": {}, "_worker": None}
 
     def nlp(self, num_obstacles: int, num_agents: int) -> TrajectoryNLP:
         """The compiled problem for this many slots (built on first use, then reused)."""
@@ -97,15 +103,28 @@ class Expert:
         """The longest NLP build so far (seconds; each shape is built once)."""
         return max((nlp.build_seconds for nlp in self._nlps.values()), default=0.0)
 
-    def solve(self, obs: dict) -> Label:
+    def solve(self, obs: dict, deadline: float | None = None) -> Label:
+        """Label one observation within ``deadline`` seconds (default: ``config.deadline``)."""
         started = time.perf_counter()
+        seconds = self.cfg.deadline if deadline is None else deadline
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) or not seconds > 0:
+            raise ValueError(f"deadline must be a number of seconds > 0, got {deadline!r}")
         try:
             scene = scene_from_observation(obs)
         except ValueError as exc:
             return Label.failure("error", str(exc), started)
         scene = within_planning_radius(scene, self.cfg.planning_radius)
+        if self._worker is None:
+            self._worker = Worker()
         try:
-            return self._solve_scene(scene, started)
+            return self._solve_scene(scene, started, started + seconds)
+        except DeadlineExceeded:
+            return Label.failure(
+                "timeout",
+                f"the problem for {scene.shape[0]} obstacles and {scene.shape[1]} drones was not built "
+                f"within the {seconds:g} s deadline (its build goes on, for the next call)",
+                started,
+            )
         except Exception as exc:  # a solver failure must not kill a labeling pool
             return Label.failure("error", f"{type(exc).__name__}: {exc}", started)
 
@@ -121,9 +140,10 @@ class Expert:
         )
         return ctrl, half, speed.reshape(-1, 3)
 
-    def _solve_scene(self, scene: Scene, started: float) -> Label:
+    def _solve_scene(self, scene: Scene, started: float, deadline: float) -> Label:
         cfg = self.cfg
-        nlp = self.nlp(*scene.shape)
+        assert self._worker is not None
+        nlp = self._nlps.get(scene.shape) or self._worker.run(lambda: self.nlp(*scene.shape), deadline)
         ctrl, half, speed = self.slot_data(scene)
         total_t = total_time_guess(scene.goal, scene.start.v, cfg.limits.v, cfg.limits.a, cfg.time_factor)
         yaw = yaw_guess(scene.obstacle_ctrl, scene.goal)
@@ -141,6 +161,7 @@ class Expert:
         candidates.sort(key=lambda c: c[:3])
         found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
+        late = False  # the deadline cut the search short
         # Solve in rank order until num_trajs distinct converged solutions, trying a few more guesses
         # when some fail or repeat another; if all of those fail, the clearest remaining guess gets
         # one last try. A solve
@@ -160,7 +181,13 @@ class Expert:
             params = nlp.pack_params(
                 scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed, **fixed
             )
-            sol = nlp.solve(x0, params)
+            try:
+                sol = self._worker.run(lambda x0=x0, params=params: nlp.solve(x0, params), deadline)
+            except DeadlineExceeded:
+                statuses.append("timeout")
+                messages.append("Deadline_Reached")
+                late = True
+                break
             statuses.append(sol.status)
             messages.append(sol.return_status)
             action = self.to_action(sol, total_t)
@@ -169,7 +196,7 @@ class Expert:
         kept = _distinct(found)[: cfg.num_trajs]
         if kept:
             status = "optimal" if any(s == "optimal" for _, _, s in kept) else "feasible"
-        elif statuses and all(s == "timeout" for s in statuses):
+        elif late or (statuses and all(s == "timeout" for s in statuses)):
             status = "timeout"
         elif "infeasible" in statuses or "timeout" in statuses:
             status = "infeasible"

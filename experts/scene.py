@@ -76,13 +76,18 @@ def scene_from_observation(obs: dict) -> Scene:
             raise ValueError(
                 f"observation['{key}'] has values outside [-1, 1] (max |x| {np.abs(arr).max():.3g})"
             )
+    for group in ("obstacles", "agents"):
+        mask = arrays[f"{group}_mask"]
+        if not np.all((mask == 0.0) | (mask == 1.0)):
+            bad = mask[(mask != 0.0) & (mask != 1.0)]
+            raise ValueError(f"observation['{group}_mask'] must hold 0 or 1 per slot, got {bad[:3].tolist()}")
     own = arrays["own"]
     start = FlatState(
         np.zeros(3), own[0:3] * VEL_SCALE, own[3:6] * ACC_SCALE, 0.0, float(own[6] * YAW_RATE_SCALE)
     )
     decoded = {}
     for group in ("obstacles", "agents"):
-        decoded[group] = decode_ctrl(arrays[group][arrays[f"{group}_mask"] > 0.5])
+        decoded[group] = decode_ctrl(arrays[group][arrays[f"{group}_mask"] == 1.0])
     return Scene(start, own[7:10] * GOAL_SCALE, *decoded["obstacles"], *decoded["agents"])
 
 

@@ -9,11 +9,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+import numpy as np
+
+from primer_env.bounds import RANGES, check, check_memory, commit_window, start_clearance
 from primer_env.core.camera import Camera
 from primer_env.core.metrics import DynamicLimits
 from primer_env.core.perception import PERCEPTION_MODES
 from primer_env.core.vehicle import CAMERA, DRONE_SIZE, LIMITS
-from primer_env.scenarios import SCENARIOS
+from primer_env.scenarios import SCENARIOS, counts
 
 LATENCY_MODES = ("fixed", "measured")
 
@@ -144,6 +147,8 @@ class EnvConfig:
             "loc_error_sigma",
             "loc_error_bound",
         )
+        for name in sorted(RANGES.keys() & {f.name for f in fields(self)}):
+            check("", name, getattr(self, name))
         for name in ("deconfliction", "share_obstacles", "terminate_on_collision"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false, got {getattr(self, name)!r}")
@@ -196,6 +201,26 @@ class EnvConfig:
             "reward_fov",
         ):
             _finite(self, name)
+        self._check_together()
+
+    def _check_together(self) -> None:
+        """Checks between fields (:mod:`primer_env.bounds`): the drones start apart, a plan can
+        commit, the envs fit in memory."""
+        num_drones, _ = counts(self)
+        if self.scenario == "position_exchange":
+            start_clearance(num_drones, self.radius, self.drone_size, self.loc_error_bound)
+        commit_window(
+            self.latency_mode, self.compute_latency, self.delta_max, self.lookahead(self.compute_latency),
+            self.lookahead_max,
+        )  # fmt: skip
+        check_memory("num_drones", num_drones)
+
+    def lookahead(self, latency: float | np.ndarray) -> float | np.ndarray:
+        """How far ahead of a decision its replanning point A lies after a plan took ``latency``
+        (s, a number or an array of them; whole simulation steps)."""
+        raw = self.lookahead_factor * (latency + self.delta_max)
+        raw = np.minimum(np.maximum(raw, self.lookahead_min), self.lookahead_max)
+        return np.ceil(raw / self.sim_dt - 1e-9) * self.sim_dt
 
     @property
     def camera(self) -> Camera:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -144,6 +145,8 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
 
     # -- API ---------------------------------------------------------------------------------
     def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            seed = as_seed(seed)
         if seed is not None or self._np_random is None:
             self._np_random, _ = seeding.np_random(seed)
         scenario = SCENARIOS[self.config.scenario](self.config, self._np_random)
@@ -170,6 +173,11 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         if self.swarm is None or not self.agents:
             raise RuntimeError("call reset() before step() (the episode has ended or not started)")
         swarm, cfg = self.swarm, self.config
+        if not isinstance(actions, Mapping):
+            raise TypeError(
+                f"actions must be a dict {{agent name: 22-number array}} (PettingZoo's parallel API), got "
+                f"{type(actions).__name__}; the agents are {self.agents}"
+            )
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise ValueError(f"actions has unknown agent(s) {unknown}; accepted: {self.agents}")
@@ -286,3 +294,13 @@ def _slots(name: str, requested: int | None, needed: int) -> int:
     if requested < needed:
         raise ValueError(f"{name}={requested} is fewer than the {needed} entities it must hold")
     return requested
+
+
+def as_seed(seed: Any) -> int:
+    """``seed`` as the Python int Gymnasium's seeding takes: NumPy integers are converted, anything
+    else that is not a non-negative integer is refused by name."""
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be a non-negative integer or None, got {seed!r} ({type(seed).__name__})")
+    if seed < 0:
+        raise ValueError(f"seed must be a non-negative integer or None, got {seed}")
+    return int(seed)

@@ -148,10 +148,7 @@ class Swarm:
 
     def _lookaheads(self) -> FloatArray:
         """How far ahead of a decision each drone's replanning point A lies (whole sim steps)."""
-        cfg = self.cfg
-        raw = cfg.lookahead_factor * (self.last_latency + cfg.delta_max)
-        raw = np.minimum(np.maximum(raw, cfg.lookahead_min), cfg.lookahead_max)
-        return np.ceil(raw / cfg.sim_dt - 1e-9) * cfg.sim_dt
+        return self.cfg.lookahead(self.last_latency)
 
     def _committed_stack(self) -> PlanStack:
         """Every drone's committed plan, stacked for sampling; rebuilt only after commits."""

@@ -64,6 +64,8 @@ class TrainConfig:
     seed: int = 0
     torch_threads: int = 2
     device: str = "auto"
+    #: With ``resume=RUN_DIR``: make the run's shard manifest again from its shards (primer_il.rundir).
+    rebuild_manifest: bool = False
 
 
 def register() -> None:
@@ -71,16 +73,13 @@ def register() -> None:
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
 
 
-def settings_from(
-    cfg: DictConfig, overrides: Collection[str] = ()
-) -> tuple[TrainSettings, ExecutorConfig, int]:
-    """Validated settings, executor config and torch thread count; raises ``ValueError``.
+def settings_from(cfg: DictConfig, overrides: Collection[str] = ()) -> tuple[TrainSettings, ExecutorConfig]:
+    """Validated settings (the torch thread count among them) and executor config; raises
+    ``ValueError``.
 
     The expert takes the env's camera, limits and drone size, except where ``overrides`` (the
     command line's) set them on purpose (``expert.fov_x_deg=60``, ``expert.limits.v=3``): those are
     kept, as explicit overrides (``TrainSettings.expert_overrides``)."""
-    if not isinstance(cfg.torch_threads, int) or cfg.torch_threads < 1:
-        raise ValueError(f"torch_threads must be an integer >= 1, got {cfg.torch_threads!r}")
     parts = {name: build(cls, cfg[name], name) for name, cls in GROUPS.items()}
     executor = parts.pop("executor")
     keys = {o.split("=", 1)[0].lstrip("+~") for o in overrides}
@@ -95,7 +94,8 @@ def settings_from(
         seed=cfg.seed,
         env_mix=mix,
         device=cfg.device,
+        torch_threads=cfg.torch_threads,
         expert_overrides=tuple(n for n in asked if n in parts["expert"].physical_mismatches(parts["env"])),
         **parts,
     )
-    return settings, executor, cfg.torch_threads
+    return settings, executor

@@ -12,10 +12,11 @@ Round ``r`` (docs/training.md#what-a-round-does):
 After the last round, ``policy.pt`` is the round that did best on the held-out evaluation
 (:meth:`DaggerRun.finish`).
 
-A killed run restarted on the same directory resumes after its last complete round: it checks
-that round's checkpoint against the SHA-256 recorded in ``state.json``, reloads it, keeps every
-shard in the manifest (a round whose shard was written but whose training was cut short is
-retrained, not re-collected) and continues. Every round draws its randomness from
+A killed run restarted on the same directory resumes after its last complete round: the
+directory is checked whole first (:mod:`primer_il.rundir`: state, settings, shards, every
+checkpoint), then the last round's checkpoint is reloaded, every shard in the manifest is kept (a
+round whose shard was written but whose training was cut short is retrained, not re-collected)
+and the run continues. Every round draws its randomness from
 ``(seed, round)``, one stream for the rollouts and one for training, so a resumed run makes the
 same data and the same policy as an uninterrupted one wherever it was killed
 (``tests/primer_il/test_faults.py`` kills it at each point of :data:`primer_il.faults.POINTS`).
@@ -36,14 +37,17 @@ import numpy as np
 import torch
 
 from experts.config import PHYSICAL, ExpertConfig, planning_config
+from primer_env.bounds import check_memory
 from primer_env.config import EnvConfig
-from primer_il import checkpoint
+from primer_env.scenarios import counts
+from primer_il import checkpoint, rundir
 from primer_il.collect import collect
-from primer_il.dataset import ShardStore, atomic_write_bytes
+from primer_il.dataset import ShardStore, write_sealed_json
 from primer_il.device import resolve_device
 from primer_il.evaluation import fly, summarize
 from primer_il.executors import Executor
 from primer_il.faults import kill_point
+from primer_il.jsonfile import dumps
 from primer_il.planner import StudentPlanner
 from primer_il.policy import PolicyConfig, StudentPolicy
 from primer_il.trainer import fit, labeled_tensors
@@ -182,13 +186,23 @@ class TrainSettings:
     seed: int = 0
     env_mix: tuple[EnvConfig, ...] = ()  # training-env variants (empty: ``env`` only)
     device: str = "auto"  # where the network trains (primer_il.device); rollouts fly on the CPU
+    #: torch threads of the main process: recorded with the run, since they can change a
+    #: reduction's rounding and so the weights a resumed run makes.
+    torch_threads: int = 2
     #: The expert's physical settings (``experts.config.PHYSICAL``) set on purpose to differ from
     #: the env's; any other difference is refused (the expert would label another drone).
     expert_overrides: tuple[str, ...] = ()
 
+    def record(self) -> dict[str, Any]:
+        """These settings as JSON data, as a run records them (:mod:`primer_il.rundir`)."""
+        return json.loads(dumps(dataclasses.asdict(self)))
+
     def __post_init__(self) -> None:
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
+        threads = self.torch_threads
+        if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
+            raise ValueError(f"torch_threads must be an integer >= 1, got {self.torch_threads!r}")
         last_train = self.dagger.training_seeds(self.seed, self.dagger.rounds - 1)[-1]
         if self.dagger.eval_episodes and self.dagger.eval_seed <= last_train:
             raise ValueError(
@@ -204,6 +218,8 @@ class TrainSettings:
                     "of a run, so they share the drone's camera, limits and size"
                 )
         planning_config(self.expert, self.env, self.expert_overrides)  # the expert's drone is env's
+        for name, env in (("env", self.env), *((f"mix variant {i}", e) for i, e in enumerate(self.env_mix))):
+            check_memory(f"{name}.num_drones", counts(env)[0], copies=self.dagger.parallel_envs)
         if self.expert.num_trajs > self.policy.num_candidates:
             raise ValueError(
                 f"expert.num_trajs ({self.expert.num_trajs}) must not exceed policy.num_candidates "
@@ -217,45 +233,39 @@ Logger = Callable[[str, float, int], None]
 class DaggerRun:
     """One run directory: shards, checkpoints, ``state.json``, ``policy.pt``."""
 
-    def __init__(self, settings: TrainSettings, out_dir: str | Path, executor: Executor) -> None:
+    def __init__(
+        self, settings: TrainSettings, out_dir: str | Path, executor: Executor, rebuild_manifest: bool = False
+    ) -> None:
+        """Open ``out_dir``: a new run, or the run it holds after :func:`primer_il.rundir.open_run`
+        checked it whole (``rebuild_manifest``: make the shard manifest again from the shards)."""
         self.s = settings
         self.out = Path(out_dir)
         self.executor = executor
+        self.out.mkdir(parents=True, exist_ok=True)
         self.store = ShardStore(self.out / "shards")
-        self.state_path = self.out / "state.json"
+        self.state_path = self.out / rundir.STATE
         self.device = resolve_device(settings.device)
         torch.manual_seed(settings.seed)
         self.policy = StudentPolicy(settings.policy).to(self.device)
         self.optimizer = self._optimizer(self.policy)
-        self.state: dict[str, Any] = {"completed_rounds": 0, "step": 0, "history": []}
-        if self.state_path.exists():
-            self._resume()
+        self.state: dict[str, Any] = rundir.open_run(
+            self.out, self.store, settings.record(), rebuild_manifest
+        )
+        # Shards beyond the last complete round are kept (their round is retrained, not re-flown);
+        # a round is written once, so none can be duplicated. open_run verified every checkpoint.
+        if self.completed_rounds:
+            data = checkpoint.load(rundir.checkpoint_path(self.out, self.completed_rounds - 1))
+            self.policy.load_state_dict(data["state_dict"])
+            self.optimizer.load_state_dict(data["optimizer"])
 
     @property
     def completed_rounds(self) -> int:
         return int(self.state["completed_rounds"])
 
-    def _resume(self) -> None:
-        self.state = json.loads(self.state_path.read_text())
-        done = self.completed_rounds
-        if done:
-            data = checkpoint.load(self._verified_checkpoint(done - 1))
-            self.policy.load_state_dict(data["state_dict"])
-            self.optimizer.load_state_dict(data["optimizer"])
-        # Shards beyond the last complete round are kept (their round is retrained, not re-flown);
-        # a round is written once, so none can be duplicated.
-        extra = [r for r in self.store.rounds() if r > done]
-        if extra:
-            raise RuntimeError(
-                f"shards for rounds {extra} exist beyond the next round {done}: not this run's data"
-            )
-
     def _verified_checkpoint(self, round_index: int) -> Path:
         """Round ``round_index``'s checkpoint path, after checking it against its recorded checksum."""
-        path = self.out / "checkpoints" / f"round_{round_index:03d}.pt"
-        recorded = [h for h in self.state["history"] if h["round"] == round_index]
-        if recorded and "checkpoint_sha256" in recorded[-1]:  # runs before the checksums had none
-            checkpoint.verify(path, recorded[-1]["checkpoint_sha256"])
+        path = rundir.checkpoint_path(self.out, round_index)
+        checkpoint.verify(path, self.state["history"][round_index]["checkpoint_sha256"])
         return path
 
     def run(
@@ -299,7 +309,7 @@ class DaggerRun:
         policy = checkpoint.load_policy(self._verified_checkpoint(chosen))
         checkpoint.save(self.out / "policy.pt", policy, round=chosen)
         self.state["final_round"] = chosen
-        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        write_sealed_json(self.state_path, self.state)
         self.refit()
         return chosen
 
@@ -344,7 +354,7 @@ class DaggerRun:
                                "samples": len(data["own"]), **losses,
                                **{f"eval_{k}": v for k, v in summary.items()},
                                "checkpoint_sha256": digest}  # fmt: skip
-        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        write_sealed_json(self.state_path, self.state)
         return path
 
     def _optimizer(self, policy: StudentPolicy) -> torch.optim.Optimizer:
@@ -411,6 +421,7 @@ class DaggerRun:
             })  # fmt: skip
         scalars.update(next(e for e in self.store.entries() if e["round"] == r).get("stats", {}))
         collected = time.perf_counter()
+        shard_samples = sum(e["samples"] for e in self.store.entries() if e["round"] <= r)
         data = labeled_tensors(self.store.load())
         scalars["dagger/dataset_size"] = len(data["own"])
         if r == 0:  # input statistics from the expert's own flights, then fixed for the run
@@ -442,17 +453,18 @@ class DaggerRun:
                              ("eval", evaluated - trained)):  # fmt: skip
             scalars[f"time/{tag}_s"] = seconds
         digest = checkpoint.save(
-            self.out / "checkpoints" / f"round_{r:03d}.pt", self.policy,
+            rundir.checkpoint_path(self.out, r), self.policy,
             optimizer=self.optimizer.state_dict(), round=r, step=self.state["step"],
         )  # fmt: skip
         if sync is not None:
             sync()
         kill_point("state_write")
         self.state["completed_rounds"] = r + 1
-        self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]), **losses,
+        self.state["history"].append({"round": r, "beta": beta, "samples": len(data["own"]),
+                                      "shard_samples": shard_samples, **losses,
                                       **{f"eval_{k}": v for k, v in summary.items()},
                                       "checkpoint_sha256": digest, "scalars": scalars})  # fmt: skip
-        atomic_write_bytes(self.state_path, json.dumps(self.state, indent=1).encode())
+        write_sealed_json(self.state_path, self.state)
         for tag, value in scalars.items():
             log(tag, value, r)
 

@@ -13,12 +13,18 @@ from pathlib import Path
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.override_parser.overrides_parser import OverridesParser
-from omegaconf import DictConfig, OmegaConf
+from hydra.errors import ConfigCompositionException
+from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 
 class ConfigError(ValueError):
     """A bad command-line override (the message is one line)."""
+
+
+#: Overrides that ``resume=RUN_DIR`` takes besides the run's own: they change how it is opened,
+#: not what it computes, and are not carried over to the next resume.
+RESUME_OPTIONS = ("rebuild_manifest=",)
 
 
 def resume_overrides(run_dir: str) -> list[str]:
@@ -27,8 +33,16 @@ def resume_overrides(run_dir: str) -> list[str]:
     saved = path / ".hydra" / "overrides.yaml"
     if not saved.is_file():
         raise ConfigError(f"resume={run_dir!r} is not a training run directory (no .hydra/overrides.yaml)")
-    overrides = [str(o) for o in OmegaConf.load(saved)]
-    return [*[o for o in overrides if not o.startswith("hydra.run.dir=")], f"hydra.run.dir={path}"]
+    try:
+        loaded = OmegaConf.load(saved)
+        if not isinstance(loaded, ListConfig) or not all(isinstance(o, str) for o in loaded):
+            raise ValueError("not a list of overrides")
+        overrides = [str(o) for o in loaded]
+    except Exception as exc:
+        why = f"{type(exc).__name__}: {(str(exc).strip().splitlines() or [''])[0]}"
+        raise ConfigError(f"resume={run_dir!r}: {saved} is unreadable ({why})") from None
+    kept = [o for o in overrides if not o.startswith(("hydra.run.dir=", *RESUME_OPTIONS))]
+    return [*kept, f"hydra.run.dir={path}"]
 
 
 def preflight(
@@ -39,9 +53,24 @@ def preflight(
     flags, overrides = split_flags(args)
     resume = [o for o in overrides if resumable and o.startswith("resume=")]
     if resume:
-        if len(overrides) > 1:
-            raise ConfigError("resume=RUN_DIR takes no other overrides (the run's own are reused)")
-        return [*flags, *resume_overrides(resume[0].split("=", 1)[1])]
+        options = [o for o in overrides if o.startswith(RESUME_OPTIONS)]
+        if len(overrides) > 1 + len(options):
+            raise ConfigError(
+                "resume=RUN_DIR takes no other overrides (the run's own are reused) but rebuild_manifest=true"
+            )
+        for option in options:
+            if option.split("=", 1)[1] not in ("true", "false"):
+                raise ConfigError(
+                    f"invalid value for rebuild_manifest: {option.split('=', 1)[1]!r} (true or false)"
+                )
+        run_dir = resume[0].split("=", 1)[1]
+        saved = resume_overrides(run_dir)
+        try:  # the run's own overrides, checked like any others: the file may be damaged
+            preflight(saved, config_dir, schema_cls, groups)
+        except ConfigError as exc:
+            bad = f"resume={run_dir}: .hydra/overrides.yaml holds a bad override"
+            raise ConfigError(f"{bad}: {exc}") from None
+        return [*flags, *saved, *options]
     try:
         parsed = OverridesParser.create().parse_overrides(overrides)
     except Exception as exc:
@@ -130,7 +159,30 @@ def compose_checked(
     ConfigStore.instance().store(name=f"{config_name}_schema", node=schema_cls)
     args = preflight(args, config_dir, schema_cls, groups)
     with initialize_config_dir(config_dir=config_dir, version_base=None):
-        return compose(config_name=config_name, overrides=args)
+        for _ in range(len(args) + 1):
+            try:
+                return compose(config_name=config_name, overrides=args)
+            except ConfigCompositionException as exc:
+                # A key of a free-form mapping (suite.env.FIELD) that the config file does not
+                # list: Hydra wants '+' to add it. The schema checked the path, and the mapping's
+                # consumer checks the field, so add it as asked.
+                added = _added(args, str(exc))
+                if added is None:
+                    raise ConfigError(str(exc).strip().splitlines()[0]) from None
+                args = added
+    raise ConfigError(f"cannot compose {config_name} with {args}")
+
+
+def _added(args: list[str], message: str) -> list[str] | None:
+    """``args`` with the override that Hydra's ``message`` asks to append given a '+' (``None``
+    when the message asks for something else)."""
+    hint = "To append to your config use +"
+    if hint not in message:
+        return None
+    wanted = message.split(hint, 1)[1].strip().splitlines()[0]
+    key = wanted.split("=", 1)[0]
+    out = [f"+{a}" if a.split("=", 1)[0] == key else a for a in args]
+    return out if out != args else None
 
 
 def _check_option(config_dir: str, group: str, option: str) -> None:

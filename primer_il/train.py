@@ -38,6 +38,7 @@ from primer_il.device import describe
 from primer_il.executors import ExecutorConfig, make_executor
 from primer_il.overrides import ConfigError, preflight
 from primer_il.paths import config_dir
+from primer_il.rundir import DamagedRunError
 
 CONFIG_DIR = str(config_dir())
 #: Writes to ``train.log`` only (configs/train.yaml): the console gets the same lines from tqdm,
@@ -50,15 +51,24 @@ def _say(line: str) -> None:
     _LOG.info(line)
 
 
-def train(settings: TrainSettings, executor_cfg: ExecutorConfig, out_dir: str, cfg_yaml: str) -> dict:
-    """Run (or resume) DAgger in ``out_dir``; returns the run state with each round's numbers."""
+def train(
+    settings: TrainSettings,
+    executor_cfg: ExecutorConfig,
+    out_dir: str,
+    cfg_yaml: str,
+    rebuild_manifest: bool = False,
+) -> dict:
+    """Run (or resume) DAgger in ``out_dir``; returns the run state with each round's numbers.
+
+    ``rebuild_manifest``: make the shard manifest again from the shards on disk first
+    (:mod:`primer_il.rundir`)."""
     from torch.utils.tensorboard import SummaryWriter
 
     from primer_il.curves import ROUNDS_DIR, plot_curves
 
     executor = make_executor(executor_cfg, functools.partial(Expert, settings.expert))
     try:
-        run = DaggerRun(settings, out_dir, executor)
+        run = DaggerRun(settings, out_dir, executor, rebuild_manifest)
         _say(f"training on {describe(run.device)}")
         for line in override_lines(settings.expert, settings.env):
             _say(line)
@@ -120,15 +130,15 @@ def _round_line(h: dict) -> str:
 @hydra.main(version_base=None, config_path=CONFIG_DIR, config_name="train")
 def _hydra_main(cfg: DictConfig) -> None:
     try:
-        settings, executor_cfg, threads = settings_from(cfg, HydraConfig.get().overrides.task)
+        settings, executor_cfg = settings_from(cfg, HydraConfig.get().overrides.task)
     except ValueError as exc:
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(2)
-    torch.set_num_threads(threads)
+    torch.set_num_threads(settings.torch_threads)
     out_dir = HydraConfig.get().runtime.output_dir
     try:
-        train(settings, executor_cfg, out_dir, OmegaConf.to_yaml(cfg))
-    except (CorruptShardError, CorruptCheckpointError) as exc:
+        train(settings, executor_cfg, out_dir, OmegaConf.to_yaml(cfg), cfg.rebuild_manifest)
+    except (CorruptShardError, CorruptCheckpointError, DamagedRunError) as exc:
         # Training on damaged data would be silent; stop and say which file to look at.
         print(f"primer_il.train: error: {exc}", file=sys.stderr)
         sys.exit(1)

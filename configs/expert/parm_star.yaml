@@ -19,3 +19,4 @@ obstacle_samples: 2     # per segment, each swept over its share of the segment
 max_iter: 200
 max_cpu_time: 1.0       # s per IPOPT solve -> status "timeout"
 tol: 1.0e-6
+deadline: 10.0          # s per label, problem building and every solve included

@@ -7,7 +7,7 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from primer_env.env import UAVSwarmEnv
+from primer_env.env import UAVSwarmEnv, as_seed
 
 
 class UAVSingleEnv(gymnasium.Env):
@@ -41,6 +41,7 @@ class UAVSingleEnv(gymnasium.Env):
         self.metadata = {**self.metadata, "render_fps": self.env.metadata["render_fps"]}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        seed = None if seed is None else as_seed(seed)
         super().reset(seed=seed)
         obs, infos = self.env.reset(seed=seed, options=options)
         return obs[self.agent], infos[self.agent]

@@ -22,7 +22,7 @@ import sys
 import time
 from pathlib import Path
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from tqdm import tqdm
 
 from primer_env.config import EnvConfig
@@ -45,7 +45,24 @@ class Interrupted(Exception):
 
 
 def compose_config(args: list[str]) -> BenchmarkConfig:
-    return OmegaConf.to_object(compose_checked(args, CONFIG_DIR, "benchmark", BenchmarkConfig, ("suite",)))
+    """The validated config of ``args``. A ``suite.FIELD=...`` given on the command line wins over
+    the suite's ``quick:`` block, which otherwise replaces that field in a quick run."""
+    cfg = compose_checked(args, CONFIG_DIR, "benchmark", BenchmarkConfig, ("suite",))
+    quick = cfg.suite.get("quick") or {}
+    with open_dict(cfg):
+        _keep_explicit(args, cfg, quick)
+    return OmegaConf.to_object(cfg)
+
+
+def _keep_explicit(args: list[str], cfg: DictConfig, quick: DictConfig) -> None:
+    for arg in args:
+        key = arg.split("=", 1)[0].lstrip("+~")
+        if key.startswith("suite.") and "=" in arg:
+            field = key.split(".")[1]
+            if field == "seeds" and "seeds" in quick:
+                quick["seeds"] = cfg.suite.seeds  # suite.seeds=N with quick=true: N seeds
+            elif field != "quick" and field in quick:
+                del quick[field]
 
 
 def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult, bool]:
@@ -62,6 +79,8 @@ def run(cfg: BenchmarkConfig, command: str) -> tuple[Path, SuiteResult, bool]:
     out.mkdir(parents=True, exist_ok=True)
     check_flown_with(out / "flown_with.json", flown_with(s))
     log = EpisodeLog(out / "episodes.jsonl")
+    if log.skipped:
+        print(f"primer_il.benchmark: warning: {log.report()}", file=sys.stderr)
     print(f"benchmark {s.name}: {out} ({len(log)} episodes already done; resume with run_dir={out})")
     bar = tqdm(desc=s.name, unit=" ep", dynamic_ncols=True)
     try:

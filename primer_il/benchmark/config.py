@@ -193,7 +193,10 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
             "an installed wheel; leave publish unset (the results stay in the run directory)"
         )
     env = dict(suite["env"])
-    EnvConfig(**env)  # a bad env field fails here, named by EnvConfig
+    try:
+        EnvConfig.from_kwargs(**env)  # a bad env field fails here, named by EnvConfig
+    except ValueError as exc:
+        raise ValueError(f"suite.env: {exc}") from None
     cells = [dict(c) for c in suite["cells"]]
     for cell in cells:
         if "label" not in cell:

@@ -1,9 +1,13 @@
 """The episode log of a benchmark run: one JSON line per finished episode, so a killed run resumes.
 
-Each line is ``{"cell": KEY, "seed": SEED, "result": {...}}``, written and fsynced before the next
-episode starts. On reopening, the complete lines are read back and the episodes they hold are not
-flown again; a last line cut short by a kill is dropped (that episode is flown again) and the file
-is truncated to the complete lines, so nothing is duplicated.
+Each line is ``{"cell": KEY, "seed": SEED, "result": {...}, "crc": CRC}``, written and fsynced
+before the next episode starts; ``crc`` is the CRC-32 of the rest of the line, so that a changed
+byte that still parses (a digit of a result) is found. On reopening, every valid line is read
+back and its episode is not flown again.
+A line that is not a whole, valid record (cut short by a kill, or damaged) is skipped and reported
+(:attr:`EpisodeLog.skipped`), and its episode is flown again; the file itself is never rewritten:
+the next record starts on a new line, so a torn last line stays a line of its own. An episode
+recorded twice is refused, as two records of one episode cannot both be right.
 
 A cell's key names the environment and the planner, not what they were flown with, so the run
 directory also records that (:func:`flown_with`: the suite's settings, the whole env config its
@@ -19,10 +23,12 @@ import dataclasses
 import hashlib
 import json
 import os
+import zlib
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from primer_il.benchmark.config import env_kwargs, student_options
+from primer_il.dataset import atomic_write_bytes
 from primer_il.planners import expert_config
 
 if TYPE_CHECKING:
@@ -67,9 +73,15 @@ def check_flown_with(path: str | os.PathLike, current: dict[str, Any]) -> None:
     path = Path(path)
     current = json.loads(json.dumps(current))  # the form it is stored in (tuples become lists)
     if not path.exists():
-        path.write_text(json.dumps(current, indent=1) + "\n", encoding="utf-8")
+        atomic_write_bytes(path, (json.dumps(current, indent=1) + "\n").encode())
         return
-    recorded = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        recorded = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError as exc:
+        raise ValueError(
+            f"{path} is unreadable ({exc}): the run's settings are unknown, so its episodes cannot be "
+            "resumed; give a new run_dir"
+        ) from None
     changed = sorted(k for k in set(recorded) | set(current) if recorded.get(k) != current.get(k))
     if changed:
         raise ValueError(
@@ -79,33 +91,56 @@ def check_flown_with(path: str | os.PathLike, current: dict[str, Any]) -> None:
 
 
 class EpisodeLog:
-    """Append-only record of finished episodes, keyed by ``(cell, seed)``."""
+    """Append-only record of finished episodes, keyed by ``(cell, seed)``.
+
+    ``skipped`` lists the lines that could not be read back, as ``(line number, reason)``.
+    """
 
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._done: dict[tuple[str, int], dict[str, float]] = {}
+        self.skipped: list[tuple[int, str]] = []
+        self._torn = False  # the file does not end with a newline
         if self.path.exists():
             self._recover()
 
     def _recover(self) -> None:
         raw = self.path.read_bytes()
-        good = 0
-        for line in raw.splitlines(keepends=True):
-            if not line.endswith(b"\n"):
-                break  # cut short by a kill: drop it
+        self._torn = bool(raw) and not raw.endswith(b"\n")
+        for number, line in enumerate(raw.splitlines(), start=1):
+            if not line.strip():  # never written: a damaged line
+                self.skipped.append((number, "an empty line"))
+                continue
             try:
                 entry = json.loads(line)
-            except json.JSONDecodeError:
-                break
-            key = (str(entry["cell"]), int(entry["seed"]))
+                key = (str(entry["cell"]), int(entry["seed"]))
+                result = entry["result"]
+                if not isinstance(result, dict):
+                    raise TypeError("result is not an object")
+                crc = entry.pop("crc", None)  # lines written before the checksum have none
+                if crc is not None and crc != _crc(entry):
+                    raise ValueError("the line does not match its CRC-32 (changed after it was written)")
+            except (ValueError, KeyError, TypeError) as exc:  # JSONDecodeError is a ValueError
+                self.skipped.append((number, f"{type(exc).__name__}: {exc}"[:120]))
+                continue
             if key in self._done:
-                raise ValueError(f"{self.path}: episode {key} is recorded twice")
-            self._done[key] = entry["result"]
-            good += len(line)
-        if good < len(raw):
-            with open(self.path, "r+b") as fh:
-                fh.truncate(good)
+                raise ValueError(
+                    f"{self.path}: episode {key} is recorded twice (line {number}); the log is not one "
+                    "run's: resume it after removing one of them, or give a new run_dir"
+                )
+            self._done[key] = result
+
+    def report(self) -> str:
+        """One line on the skipped lines ('' when there are none)."""
+        if not self.skipped:
+            return ""
+        shown = "; ".join(f"line {n}: {why}" for n, why in self.skipped[:3])
+        more = f" and {len(self.skipped) - 3} more" if len(self.skipped) > 3 else ""
+        return (
+            f"{self.path}: skipped {len(self.skipped)} unreadable line(s) ({shown}{more}); "
+            f"{len(self._done)} episodes kept, the skipped ones are flown again"
+        )
 
     def get(self, cell: str, seed: int) -> dict[str, float] | None:
         return self._done.get((cell, int(seed)))
@@ -114,7 +149,11 @@ class EpisodeLog:
         key = (cell, int(seed))
         if key in self._done:
             raise ValueError(f"episode {key} is already recorded")
-        line = json.dumps({"cell": cell, "seed": int(seed), "result": result}) + "\n"
+        entry = {"cell": cell, "seed": int(seed), "result": result}
+        line = json.dumps({**entry, "crc": _crc(entry)}) + "\n"
+        if self._torn:  # a line cut short by a kill: end it, so that this record is whole
+            line = "\n" + line
+            self._torn = False
         with open(self.path, "a", encoding="utf-8") as fh:
             fh.write(line)
             fh.flush()
@@ -123,3 +162,7 @@ class EpisodeLog:
 
     def __len__(self) -> int:
         return len(self._done)
+
+
+def _crc(entry: dict) -> int:
+    return zlib.crc32(json.dumps(entry, sort_keys=True).encode())

@@ -174,7 +174,7 @@ def test_infeasible_scene_is_reported() -> None:
     bad["own"][0:3] = 0.9  # 9 m/s on each axis
     # The CPU budget is lifted: on a slow or busy machine a guess can reach the default 1 s before
     # IPOPT proves it infeasible, and what is tested is that it does prove it.
-    label = Expert(ExpertConfig(variant="parm_star", max_cpu_time=60.0)).solve(bad)
+    label = Expert(ExpertConfig(variant="parm_star", max_cpu_time=60.0, deadline=600.0)).solve(bad)
     assert label.status == "infeasible" and not label.ok
     assert all(s == "infeasible" for s in label.statuses)  # every guess ends infeasible, none times out
     assert np.all(np.isfinite(label.actions)) and np.all(np.isfinite(label.costs))
@@ -206,3 +206,38 @@ def test_distinct_means_a_control_point_or_the_total_time_apart() -> None:
     later[21] = action_from_duration(3.0 + 2 * DISTINCT_TIME)
     assert not distinct(a, a) and not distinct(a, near)
     assert distinct(a, far) and distinct(a, later)
+
+
+def test_a_call_returns_timeout_at_its_deadline_while_a_new_shape_is_still_being_built() -> None:
+    _, obs = scene(0)
+    fresh = Expert(ExpertConfig(variant="parm_star"))
+    label = fresh.solve(obs, deadline=0.05)
+    assert label.status == "timeout" and "deadline" in label.message and label.actions.shape == (0, 22)
+    worker_build = fresh._worker.run(lambda: fresh.nlp(*scene_from_observation(obs).shape), 1e9)
+    assert label.solve_time < worker_build.build_seconds  # it did not wait for the build
+    assert fresh.solve(obs).ok  # the build went on and the next call uses it
+
+
+def test_the_deadline_stops_the_search_between_and_during_solves() -> None:
+    _, obs = scene(3)
+    ready = Expert(ExpertConfig(variant="parm_star", num_trajs=6, extra_guesses=6))
+    full = ready.solve(obs, deadline=600.0)
+    assert len(full.statuses) > 1
+    first = ready._nlps[scene_from_observation(obs).shape]
+    cut = ready.solve(obs, deadline=1e-4)
+    assert cut.status == "timeout" and cut.statuses[-1] == "timeout" and "Deadline_Reached" in cut.message
+    assert len(cut.statuses) < len(full.statuses) and ready._nlps[scene_from_observation(obs).shape] is first
+
+
+@pytest.mark.parametrize("deadline", [0, -1.0, float("nan"), "1", True])
+def test_a_bad_deadline_is_named(deadline) -> None:
+    with pytest.raises(ValueError, match="deadline"):
+        expert("parm").solve(scene(0)[1], deadline=deadline)
+
+
+def test_a_mask_that_is_neither_0_nor_1_is_an_error_not_a_dropped_slot() -> None:
+    _, obs = scene(0)
+    bad = {k: np.array(v, copy=True) for k, v in obs.items()}
+    bad["obstacles_mask"][0] = 0.5
+    label = expert("parm").solve(bad)
+    assert label.status == "error" and "obstacles_mask" in label.message and "0 or 1" in label.message

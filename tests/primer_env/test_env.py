@@ -371,3 +371,27 @@ def test_stale_track_collisions_are_those_with_an_obstacle_the_camera_lost() -> 
     assert hits > 0 and stale == hits
     hits, stale = _straight_flight_collisions(3, perception="oracle", fov_depth=0.05)
     assert hits > 0 and stale == 0
+
+
+@pytest.mark.parametrize("seed", [np.int64(3), np.uint32(3), np.int8(3)])
+def test_numpy_integer_seeds_are_accepted_and_equal_python_ones(seed):
+    a, b = primer_env.parallel_env(), primer_env.parallel_env()
+    obs_a, _ = a.reset(seed=seed)
+    obs_b, _ = b.reset(seed=3)
+    np.testing.assert_array_equal(obs_a["drone_0"]["own"], obs_b["drone_0"]["own"])
+    single = gymnasium.make("primer/UAVSingle-v0")
+    single.reset(seed=seed)
+
+
+@pytest.mark.parametrize("seed", [1.5, "3", True, -1, np.float64(2.0)])
+def test_a_seed_that_is_not_a_non_negative_integer_is_named(seed):
+    with pytest.raises((TypeError, ValueError), match="seed must be a non-negative integer"):
+        primer_env.parallel_env().reset(seed=seed)
+
+
+@pytest.mark.parametrize("actions", [None, [np.zeros(22)], np.zeros(22), "drone_0"])
+def test_actions_that_are_not_a_dict_are_named(actions):
+    env = primer_env.parallel_env()
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match="actions must be a dict"):
+        env.step(actions)

@@ -173,7 +173,7 @@ def test_the_default_config_trains_on_the_papers_scenarios():
     from primer_il.train import CONFIG_DIR
 
     cfg = compose_checked([], CONFIG_DIR, "train", TrainConfig, ("mix",))
-    settings, _, _ = settings_from(cfg)  # every variant is a valid EnvConfig
+    settings, _ = settings_from(cfg)  # every variant is a valid EnvConfig
     shapes = [(e.scenario, e.num_drones, e.num_obstacles) for e in settings.env_mix]
     assert shapes == [
         ("single_trefoil", None, None),
@@ -181,7 +181,7 @@ def test_the_default_config_trains_on_the_papers_scenarios():
         ("position_exchange", 3, 2),
         ("random", 2, 2),
     ]
-    none, _, _ = settings_from(compose_checked(["mix=none"], CONFIG_DIR, "train", TrainConfig, ("mix",)))
+    none, _ = settings_from(compose_checked(["mix=none"], CONFIG_DIR, "train", TrainConfig, ("mix",)))
     assert none.env_mix == ()
 
 
@@ -195,7 +195,7 @@ def test_dagger_shrink_and_refine_reach_the_students_rollouts_and_validation(tmp
     for flag in (False, True):
         overrides = [f"dagger.shrink={flag}", f"dagger.refine={flag}"]
         cfg = compose_checked(overrides, CONFIG_DIR, "train", TrainConfig, ("mix",))
-        settings, _, _ = settings_from(cfg)
+        settings, _ = settings_from(cfg)
         run = DaggerRun(settings, tmp_path / str(flag), executor=None)
         repairs = run._student().repairs
         assert repairs.shrink is flag

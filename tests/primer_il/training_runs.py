@@ -15,12 +15,14 @@ from primer_il.curves import read_scalars
 from primer_il.dataset import FIELDS, ShardStore
 
 # mix=none: one drone per episode keeps the tiny runs small (the default mix labels 3-drone scenes).
-# IPOPT's CPU-time budget (1 s per solve by default) is lifted: on a loaded machine a solve near
-# the budget could time out in one run and not in the other, and the resume tests compare runs.
+# IPOPT's CPU-time budget (1 s per solve by default) and the label deadline are lifted: on a loaded
+# machine a solve near the budget could time out in one run and not in the other, and the resume
+# tests compare runs.
 # torch_threads=1: with two threads a loaded machine can change the order of a reduction, and the
 # weights of two runs differed in a few elements by 6e-5 (seen once, in CI beside a benchmark).
 TINY = ["dagger=tiny", "mix=none", "executor=serial", "env.max_time=3", "eval_env.max_time=3",
-        "dagger.eval_episodes=1", "expert.max_cpu_time=60", "torch_threads=1"]  # fmt: skip
+        "dagger.eval_episodes=1", "expert.max_cpu_time=60", "expert.deadline=600",
+        "torch_threads=1"]  # fmt: skip
 
 
 def train_cli(*args: str, env: dict | None = None, **kwargs) -> subprocess.CompletedProcess:

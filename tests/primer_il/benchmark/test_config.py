@@ -76,3 +76,27 @@ def test_the_students_options_are_checked_before_anything_flies_and_recorded(tmp
     default = flown_with(plain)
     assert default["companions"] == "shipped" and default["clearance"] == CLEARANCE
     assert default["companions_sha256"] == [hashlib.sha256(PRETRAINED_COMPANION.read_bytes()).hexdigest()]
+
+
+@pytest.mark.parametrize(
+    ("override", "field", "expected"),
+    [
+        ("suite.planners=[{name: parm, trajs: 1}]", "planners", [("parm", 1)]),
+        ("suite.drones=[2]", "drones", [2]),
+        ("suite.seeds=3", "seeds", 3),
+    ],
+)
+def test_quick_keeps_a_suite_field_given_on_the_command_line(override, field, expected):
+    from primer_il.benchmark.__main__ import compose_config
+    from primer_il.benchmark.config import settings
+
+    suite = "scale" if field == "drones" else "paper_multi"
+    s = settings(compose_config([f"suite={suite}", "quick=true", override]))
+    value = getattr(s, field)
+    if field == "planners":
+        value = [(p.name, p.trajs) for p in value]
+    if field == "seeds":
+        value = len(value)
+    assert value == expected
+    untouched = settings(compose_config([f"suite={suite}", "quick=true"]))
+    assert getattr(untouched, field) != getattr(s, field)  # quick's own value otherwise

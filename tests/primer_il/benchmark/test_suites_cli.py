@@ -118,6 +118,9 @@ def test_a_rerun_in_the_same_directory_flies_nothing_again(tmp_path):
         ("suite.env.max_time=-1", "max_time"),
         ("suite.planners=[{name: rrt, trajs: 1}]", "suite.planners"),
         ("suite.quick.drones=[0]", "suite.drones"),
+        ("suite.env.no_such_field=1", "no_such_field"),  # not in the suite file, and no env field
+        ("+suite.env.drone_size=10", "suite.env: drone_size must be in (0, 2] m"),
+        ("+suite.env.no_such_field=1", "no_such_field"),
     ],
 )
 def test_bad_settings_fail_with_one_line(tmp_path, override, named):
