@@ -165,6 +165,10 @@ def encode_slots(
     return encode_slot_groups(ctrl, valid, sizes, p, rot, [(valid.shape[1], max_slots, what)])[0]
 
 
+#: Slot sort resolution (m): entries whose distances agree to this sort by their index.
+TIE_DISTANCE = 1e-9
+
+
 def encode_slot_groups(
     ctrl: FloatArray,
     valid: NDArray[np.bool_],
@@ -183,6 +187,9 @@ def encode_slot_groups(
     rows = np.arange(n)[:, None]
     start = ctrl[:, :, 0] - p[:, None, :]  # the fitted position at the planning time
     dist = np.where(valid, np.sqrt((start * start).sum(axis=-1)), np.inf)
+    # Distances within TIE_DISTANCE sort by entry index: round-off, which differs between CPUs'
+    # BLAS kernels, must not reorder equidistant entries (symmetric scenes have exact ties).
+    dist = np.round(dist / TIE_DISTANCE)
     out, orders, first = [], [], 0
     for count, max_slots, what in groups:
         out.append((np.zeros((n, max_slots, SLOT_DIM)), np.zeros((n, max_slots))))

@@ -116,6 +116,20 @@ def test_sorting_uses_the_distance_at_the_planning_time():
     np.testing.assert_allclose(decode_ctrl(slots[0, 1])[0][:, 1], 3.0)
 
 
+@pytest.mark.parametrize("nudge", [-1e-12, 0.0, 1e-12])
+def test_near_ties_sort_by_entry_index(nudge):
+    # Round-off (about 1e-15 m here) must not reorder equidistant entries; 1 mm apart, it does.
+    ctrl = np.zeros((1, 3, 10, 3))
+    ctrl[0, 0, :, 1] = 5.0 + nudge  # 5 m on +y
+    ctrl[0, 1, :, 0] = 5.0  # 5 m on +x
+    ctrl[0, 2, :, 0] = -4.999  # 1 mm nearer: first whatever its index
+    slots, _ = encode_slots(
+        ctrl, np.ones((1, 3), bool), np.ones((1, 3, 3)), np.zeros((1, 3)), np.zeros(1), 3, "agents"
+    )
+    first = [decode_ctrl(slots[0, k])[0][0] for k in range(3)]
+    np.testing.assert_allclose(first, [[-4.999, 0, 0], [0, 5.0 + nudge, 0], [5.0, 0, 0]], atol=1e-9)
+
+
 def test_too_many_valid_entries_raise():
     with pytest.raises(ValueError, match="agents"):
         _encode(
