@@ -319,6 +319,8 @@ def _pick(scene: Scene, actions: FloatArray, cfg: ExpertConfig, repairs: Repairs
         actions = np.concatenate([actions, copies])
         measured = _Measured(*(np.concatenate(pair) for pair in zip(measured, extra, strict=True)))
     best, measured = _verified_best(scene, actions, measured, cfg)
+    if measured.violation[best] > 0.0:
+        best, measured = _within_limits_best(scene, actions, measured, cfg, best)
     collides = measured.collision[best] > 0.0
     if collides and inside.any():  # only then does the start's position matter (most picks are clear)
         # Every candidate is charged for the boxes the start is inside; the pick is still
@@ -376,6 +378,25 @@ def _verified_best(
             return int(np.argmin(np.where(free, score, np.inf))), sampled._replace(collision=collision)
     full = _measure(scene, actions, cfg)
     return _ranked(full).best, full
+
+
+def _within_limits_best(
+    scene: Scene, actions: FloatArray, measured: _Measured, cfg: ExpertConfig, best: int
+) -> tuple[int, _Measured]:
+    """The best-scored feasible candidate (clear of collision, between samples too, and within
+    every limit) in place of ``best``, which is over a limit, if there is one: a cheap pick over a
+    limit would otherwise win on its penalized score and then be refused as infeasible, and the
+    drone would keep its committed plan although it was offered a feasible one."""
+    within = np.flatnonzero((measured.violation <= 0.0) & (measured.collision <= 0.0))
+    if not len(within):
+        return best, measured
+    collision = measured.collision.copy()
+    collision[within] = _measure(scene, actions[within], cfg).collision
+    free = within[collision[within] <= 0.0]
+    if not len(free):
+        return best, measured._replace(collision=collision)
+    score = _score(measured)
+    return int(free[np.argmin(score[free])]), measured._replace(collision=collision)
 
 
 def _slots_inside(scene: Scene, cfg: ExpertConfig) -> NDArray[np.bool_]:

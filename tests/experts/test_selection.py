@@ -92,6 +92,21 @@ def test_a_too_fast_candidate_is_offered_slowed_down(scene):
     np.testing.assert_array_equal(chosen[:21], fast[0, :21])
 
 
+def test_a_feasible_candidate_beats_a_cheaper_one_over_a_limit(scene):
+    obs, label = scene
+    over = label.actions[0].copy()
+    over[21] = 1.0  # at T_MAX: no slower copy can bring it within the limits
+    over[4] += 0.05  # a kink: over the limits
+    stay = np.zeros(22)
+    stay[21] = 1.0  # a hover: within every limit, far from the goal
+    scores = evaluate(obs, np.stack([over, stay]), CFG)
+    assert scores.violation[0] > 0 and scores.violation[1] == 0 and not scores.collision.any()
+    assert scores.score[0] < scores.score[1]  # on the penalized score alone the kink would win
+    choice = select_checked(obs, np.stack([over, stay]), CFG)
+    assert choice.feasible
+    np.testing.assert_array_equal(choice.action, stay)
+
+
 def test_snapping_moves_the_end_point_onto_the_goal_along_a_ramp(scene):
     obs, label = scene
     sc = scene_from_observation(obs)
