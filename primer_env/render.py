@@ -63,12 +63,12 @@ class Renderer:
             for path in pred:
                 top.plot(path[:, 0], path[:, 1], ":", color="0.3", lw=1.0)
                 side.plot(path[:, 0], path[:, 2], ":", color="0.3", lw=1.0)
-        for i, d in enumerate(swarm.decon):
+        for i in range(swarm.n):
             c = colors[i % len(colors)]
-            plan = d.committed.sample(t + _PLAN_TIMES).p
+            plan = swarm.decon.committed(i).sample(t + _PLAN_TIMES).p
             top.plot(plan[:, 0], plan[:, 1], "-", color=c, lw=1.5)
             side.plot(plan[:, 0], plan[:, 2], "-", color=c, lw=1.5)
-            cand = d.candidate
+            cand = swarm.decon.candidate(i)
             if cand is not None:
                 path = cand.sample(t + _PLAN_TIMES).p
                 top.plot(path[:, 0], path[:, 1], "--", color=c, lw=1.0)

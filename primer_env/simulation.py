@@ -23,7 +23,7 @@ from primer_env.config import EnvConfig
 from primer_env.core.camera import attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
-from primer_env.core.deconfliction import EVENT_TOL, Deconflictor, PlanStatus
+from primer_env.core.deconfliction import HELD_COMMITTED, OUTCOMES, Deconfliction, PlanStatus
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
@@ -83,12 +83,9 @@ class Swarm:
         self.steps = 0
         self.bus = MessageBus(self.n, cfg.delta_max, rng)
         margin = cfg.drone_size + 2.0 * cfg.loc_error_bound
-        self.decon = [Deconflictor(i, margin, cfg.delta_max, cfg.deconfliction) for i in range(self.n)]
-        for i, d in enumerate(self.decon):
-            hover = Trajectory.hover(scenario.starts[i], scenario.start_yaw[i], 0.0)
-            d.start(Plan.single(hover), 0.0, self.bus)
-        for receiver, msg in self.bus.pop_due(np.inf):  # everyone knows the start hovers
-            self.decon[receiver].receive(msg, 0.0, self.bus)
+        self.decon = Deconfliction(self.n, margin, self.bus, cfg.deconfliction)
+        hovers = [Trajectory.hover(scenario.starts[i], scenario.start_yaw[i], 0.0) for i in range(self.n)]
+        self.decon.start([Plan.single(h) for h in hovers], 0.0)
         self.perception = Perception(
             self.n,
             self.obstacles,
@@ -144,7 +141,7 @@ class Swarm:
         return self._ctx_arrays[2]
 
     def decision_due(self, i: int) -> bool:
-        return not self.decon[i].busy and not self.arrived[i] and self.steps >= self.wait_until[i]
+        return not self.decon.busy(i) and not self.arrived[i] and self.steps >= self.wait_until[i]
 
     def _lookaheads(self) -> FloatArray:
         """How far ahead of a decision each drone's replanning point A lies (whole sim steps)."""
@@ -152,7 +149,7 @@ class Swarm:
 
     def _committed_stack(self) -> PlanStack:
         """Every drone's committed plan, stacked for sampling; rebuilt only after commits."""
-        plans = [d.committed for d in self.decon]
+        plans = [self.decon.committed(i) for i in range(self.n)]
         if self._stack is None or not self._stack.matches(plans):
             self._stack = PlanStack(plans)
         return self._stack
@@ -186,11 +183,11 @@ class Swarm:
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due (or
         already submitted one in this step)."""
-        if not self.due[i] or self.decon[i].busy:
+        if not self.due[i] or self.decon.busy(i):
             return False
         ctx = self._context(i)
         traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
-        self.decon[i].submit(traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
+        self.decon.submit(i, traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
         self.last_latency[i] = latency
         self.last_status[i] = int(PlanStatus.COMPUTING)
         if compute_time is not None:
@@ -312,44 +309,20 @@ class Swarm:
         overlap = (np.abs(true_pos[:, :, None] - others[:, None]) < self._reach).all(axis=-1)
         return overlap[..., : self.n] & self._not_self, overlap[..., self.n :]
 
-    def _set_status(self, i: int, status: PlanStatus) -> None:
-        self.last_status[i] = int(status)
-        self.metrics.record_outcome(_OUTCOMES[status])
-        if status in (PlanStatus.CONFLICT, PlanStatus.LATE) and self.cfg.backoff_steps:
-            self.wait_until[i] = self.steps + 1 + self.rng.integers(0, self.cfg.backoff_steps + 1)
-
-    def _next_event(self) -> float:
-        """The earliest pending message arrival or deconfliction timer."""
-        return min(self.bus.next_arrival(), min([d.next_event_time() for d in self.decon]))
-
     def _run_events(self, ts: FloatArray) -> None:
-        bus, decon = self.bus, self.decon
-        t_next = self._next_event()
-        for tk in ts.tolist():  # Python floats: cheaper to compare than numpy scalars
-            due = tk + EVENT_TOL
-            if t_next > due:
-                continue
-            # Drone by drone, delivering in between: a zero-delay message sent by one drone is
-            # seen by the next one within the same simulation step.
-            for i, d in enumerate(decon):
-                if bus.next_arrival() <= due:
-                    self._deliver(tk)
-                if d.next_event_time() <= due:
-                    status = d.advance(tk, bus)
-                    if status is not None:
-                        self._set_status(i, status)
-            if bus.next_arrival() <= due:
-                self._deliver(tk)
-            t_next = self._next_event()
-
-    def _deliver(self, t: float) -> None:
-        for receiver, msg in self.bus.pop_due(t + EVENT_TOL):
-            if msg.kind == "trajectory":
-                status = self.decon[receiver].receive(msg, t, self.bus)
-                if status is not None:
-                    self._set_status(receiver, status)
-            else:
-                self.perception.receive_share(receiver, msg.payload)
+        """The step's message deliveries and replanning cycles (:meth:`Deconfliction.run`)."""
+        outcomes, shares = self.decon.run(
+            ts,
+            steps=self.steps,
+            last_status=self.last_status,
+            wait_until=self.wait_until,
+            backoff_steps=self.cfg.backoff_steps,
+        )
+        for status, count in zip(OUTCOMES, outcomes.tolist(), strict=True):
+            for _ in range(count):
+                self.metrics.record_outcome(_OUTCOMES[status])
+        for receiver, payload in shares:
+            self.perception.receive_share(receiver, payload)
 
     def _drift_errors(self, k: int) -> FloatArray:
         """Localization errors (estimate minus truth) at the k substeps: a reflected random walk.
@@ -403,12 +376,12 @@ class Swarm:
         near = ~self.arrived & close.any(axis=0)
         if not near.any():
             return now
-        ends = np.array([d.committed.last.pos_ctrl[-1] for d in self.decon])
+        ends = np.array([self.decon.committed(i).last.pos_ctrl[-1] for i in range(self.n)])
         plan_ok = np.linalg.norm(ends - self.goals, axis=1) <= tol
         for i in np.nonzero(near & plan_ok)[0]:
             self.arrived[i] = now[i] = True
             self.metrics.record_arrival(int(i), float(ts[np.argmax(close[:, i])]))
-            if self.decon[i].abandon(float(ts[-1]), self.bus) is not None:
+            if self.decon.abandon(int(i), float(ts[-1])) is not None:
                 self.last_status[i] = int(PlanStatus.ABANDONED)
         return now
 
@@ -449,11 +422,13 @@ class Swarm:
         unique: dict[tuple[int, float], int] = {}
         plans, sampled_by, slots = [], [], []
         for i, t_i in enumerate(t_a.tolist()):
-            for j, (_, msg) in self.decon[i].received.items():
-                key = (id(msg.committed), t_i)
+            for j, plan_row in enumerate(self.decon.held[i, :, HELD_COMMITTED].tolist()):
+                if plan_row < 0:
+                    continue
+                key = (plan_row, t_i)
                 if key not in unique:
                     unique[key] = len(plans)
-                    plans.append(msg.committed)
+                    plans.append(self.decon.table.objects[plan_row])
                     sampled_by.append(i)
                 slots.append((i, j, unique[key]))
         if plans:

@@ -12,6 +12,11 @@ is guaranteed to contain the moving centre point during that interval.
 Two swept-box lists *conflict* when some pair of boxes overlaps in time (closed intervals) and, after
 inflation by ``margin`` per axis, in space. The test never misses a real overlap of the inflated
 centres (it may report false conflicts: it is conservative).
+
+The deconfliction keeps the boxes of every plan it has seen as rows of a :class:`PlanTable`, and
+tests rows with the compiled :func:`bounds_meet` (their bounding boxes, a cheap first test) and
+:func:`boxes_meet`; :func:`plan_boxes`, :func:`trajectory_boxes` and :func:`conflict` give the same
+boxes and test as :class:`SweptBoxes`, for use from Python.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from primer_env.core.bspline import bezier_matrices
@@ -46,8 +52,6 @@ class SweptBoxes:
 
     def clip(self, t_from: float, t_to: float = np.inf) -> SweptBoxes:
         """Boxes whose interval meets ``[t_from, t_to]``, their intervals cut to it."""
-        if len(self) == 0 or (self.t_lo.min() >= t_from and self.t_hi.max() <= t_to):
-            return self
         keep = (self.t_hi >= t_from) & (self.t_lo <= t_to)
         return SweptBoxes(
             np.maximum(self.t_lo[keep], t_from),
@@ -56,81 +60,9 @@ class SweptBoxes:
             self.hi[keep],
         )
 
-    @staticmethod
-    def concat(parts: list[SweptBoxes]) -> SweptBoxes:
-        return SweptBoxes(
-            np.concatenate([p.t_lo for p in parts]),
-            np.concatenate([p.t_hi for p in parts]),
-            np.concatenate([p.lo for p in parts]),
-            np.concatenate([p.hi for p in parts]),
-        )
-
-
-def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
-    """Swept boxes of a trajectory over ``[t0, inf)`` (its hover tail included)."""
-    cache = traj.__dict__.setdefault("_swept_boxes", {})
-    if pieces in cache:
-        return cache[pieces]
-    pts = np.einsum("kai,ic->kac", _bezier_from_ctrl(pieces), traj.pos_ctrl)  # (k, 4, 3)
-    k = len(pts)
-    edges = traj.t0 + traj.duration * np.arange(k + 1) / k
-    # Row k is the hover at the end point over [t_end, inf).
-    t_lo, t_hi = np.empty(k + 1), np.empty(k + 1)
-    t_lo[:k], t_lo[k] = edges[:-1], traj.t_end
-    t_hi[:k], t_hi[k] = edges[1:], np.inf
-    lo, hi = np.empty((k + 1, 3)), np.empty((k + 1, 3))
-    pts.min(axis=1, out=lo[:k])
-    pts.max(axis=1, out=hi[:k])
-    lo[k] = hi[k] = traj.pos_ctrl[-1]
-    boxes = SweptBoxes(t_lo, t_hi, lo, hi)
-    cache[pieces] = boxes
-    return boxes
-
-
-Bounds = tuple[float, float, float, float, float, float]
-
-
-def trajectory_bounds(traj: Trajectory) -> Bounds:
-    """A box around a trajectory's whole flight and hover, ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)``.
-
-    The control points' box: the curve lies in their convex hull. Cheap, so conflict checks
-    test it before building any swept boxes.
-    """
-    cached = traj.__dict__.get("_bounds")
-    if cached is None:
-        cached = (*traj.pos_ctrl.min(axis=0).tolist(), *traj.pos_ctrl.max(axis=0).tolist())
-        traj.__dict__["_bounds"] = cached
-    return cached
-
-
-def plan_bounds(plan: Plan) -> Bounds:
-    """The union of the pieces' :func:`trajectory_bounds` (conservative for the flown windows)."""
-    cached = plan.__dict__.get("_bounds")
-    if cached is None:
-        parts = [trajectory_bounds(p) for p in plan.pieces]
-        cached = (
-            *(min(b[i] for b in parts) for i in range(3)),
-            *(max(b[i] for b in parts) for i in range(3, 6)),
-        )
-        plan.__dict__["_bounds"] = cached
-    return cached
-
-
-def bounds_meet(a: Bounds, b: Bounds, margin: tuple[float, float, float]) -> bool:
-    """False when two bounding boxes are apart by more than ``margin`` on some axis."""
-    # Written out: this runs for every received plan in every check.
-    return (
-        a[0] - margin[0] <= b[3]
-        and b[0] <= a[3] + margin[0]
-        and a[1] - margin[1] <= b[4]
-        and b[1] <= a[4] + margin[1]
-        and a[2] - margin[2] <= b[5]
-        and b[2] <= a[5] + margin[2]
-    )
-
 
 @functools.cache
-def _bezier_from_ctrl(pieces: int) -> FloatArray:
+def bezier_from_ctrl(pieces: int) -> FloatArray:
     """``(NUM_SEG * pieces, 4, NUM_POS_CTRL)``: Bezier points of every part from the control points."""
     mats = bezier_matrices(POS_DEGREE, NUM_SEG, pieces)
     out = np.zeros((NUM_SEG, pieces, POS_DEGREE + 1, NUM_POS_CTRL))
@@ -141,38 +73,133 @@ def _bezier_from_ctrl(pieces: int) -> FloatArray:
     return out
 
 
-def plan_boxes(plan: Plan, t_from: float = -np.inf, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
-    """Swept boxes of a plan from ``t_from`` on (each piece over its flown window).
+class PlanTable:
+    """Plans (and trajectories) as rows of bounding boxes and swept boxes, for compiled tests.
 
-    A plan is defined from its first switch time on; the boxes start there.
+    Row ``r`` has ``bounds[r]`` ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)`` (the control points' box,
+    which holds the curve and its hover) and its swept boxes at ``span[r] = (first, count)`` of the
+    pool ``box_t`` (rows ``t_lo, t_hi``), ``box`` (rows ``lo, hi``); ``objects[r]`` is the plan or
+    trajectory itself.
     """
-    cache = plan.__dict__.setdefault("_swept_boxes", {})
-    if pieces not in cache:
-        cache[pieces] = _windowed_boxes(plan, pieces)
-    boxes = cache[pieces]
-    return boxes if t_from == -np.inf else boxes.clip(t_from)
+
+    def __init__(self, pieces: int = DEFAULT_PIECES) -> None:
+        self.bezier = bezier_from_ctrl(pieces)
+        self.objects: list[Plan | Trajectory] = []
+        self.bounds = np.zeros((64, 6))
+        self.span = np.zeros((64, 2), dtype=np.int64)
+        self.box_t = np.zeros((1024, 2))
+        self.box = np.zeros((1024, 6))
+        self._boxes = 0
+
+    def add(self, item: Plan | Trajectory) -> int:
+        """A new row for ``item``: a plan, each piece over its flown window, or a trajectory from
+        its start on; both with the hover after the end."""
+        pieces, starts = (item.pieces, item.switch_times) if isinstance(item, Plan) else ((item,), (-np.inf,))
+        row = len(self.objects)
+        if row == len(self.bounds):
+            self.bounds = np.concatenate([self.bounds, np.zeros_like(self.bounds)])
+            self.span = np.concatenate([self.span, np.zeros_like(self.span)])
+        most = len(pieces) * (len(self.bezier) + 1)
+        if self._boxes + most > len(self.box_t):
+            grow = max(most, len(self.box_t))
+            self.box_t = np.concatenate([self.box_t, np.zeros((grow, 2))])
+            self.box = np.concatenate([self.box, np.zeros((grow, 6))])
+        ctrl = np.array([p.pos_ctrl for p in pieces])
+        times = np.array([[p.t0, p.duration, start] for p, start in zip(pieces, starts, strict=True)])
+        args = (row, self._boxes, self.bounds, self.span, self.box_t, self.box)
+        self._boxes += write_row(self.bezier, ctrl, times, *args)
+        self.objects.append(item)
+        return row
+
+    def boxes(self, row: int) -> SweptBoxes:
+        first, count = self.span[row]
+        t, b = self.box_t[first : first + count], self.box[first : first + count]
+        return SweptBoxes(t[:, 0].copy(), t[:, 1].copy(), b[:, :3].copy(), b[:, 3:].copy())
 
 
-def _windowed_boxes(plan: Plan, pieces: int) -> SweptBoxes:
-    """Every piece's boxes clipped to its flown window, as one list.
+@njit(cache=True)
+def write_row(bezier, ctrl, times, row, first, bounds, span, box_t, box) -> int:
+    """Write row ``row`` of a :class:`PlanTable` (its boxes from pool index ``first``) for the
+    pieces ``ctrl`` ``(p, 10, 3)``; ``times[p]``: piece ``p``'s start, duration and the start of
+    its flown window, which lasts until the next piece's. Returns the boxes written."""
+    parts = bezier.shape[0]
+    for k in range(3):
+        bounds[row, k] = np.inf
+        bounds[row, k + 3] = -np.inf
+    count = 0
+    last = ctrl.shape[1] - 1
+    for p in range(len(ctrl)):
+        t0, duration, start = times[p, 0], times[p, 1], times[p, 2]
+        stop = times[p + 1, 2] if p + 1 < len(ctrl) else np.inf
+        for c in range(ctrl.shape[1]):
+            for k in range(3):
+                bounds[row, k] = min(bounds[row, k], ctrl[p, c, k])
+                bounds[row, k + 3] = max(bounds[row, k + 3], ctrl[p, c, k])
+        for part in range(parts + 1):  # the last part: the hover over [t_end, inf)
+            if part < parts:
+                t_lo = t0 + duration * part / parts
+                t_hi = t0 + duration * (part + 1) / parts
+            else:
+                t_lo, t_hi = t0 + duration, np.inf
+            if not (t_hi >= start and t_lo <= stop):
+                continue
+            b = first + count
+            box_t[b, 0], box_t[b, 1] = max(t_lo, start), min(t_hi, stop)
+            for k in range(3):
+                if part == parts:
+                    box[b, k] = box[b, k + 3] = ctrl[p, last, k]
+                    continue
+                lo, hi = np.inf, -np.inf
+                for a in range(bezier.shape[1]):
+                    v = 0.0
+                    for i in range(bezier.shape[2]):
+                        v += bezier[part, a, i] * ctrl[p, i, k]
+                    lo, hi = min(lo, v), max(hi, v)
+                box[b, k], box[b, k + 3] = lo, hi
+            count += 1
+    span[row, 0], span[row, 1] = first, count
+    return count
 
-    Equal to concatenating ``trajectory_boxes(piece).clip(start, stop)`` piece by piece, with
-    the clipping done once for all pieces (fewer small array operations).
-    """
-    parts = [trajectory_boxes(traj, pieces) for traj in plan.pieces]
-    if len(parts) == 1:
-        return parts[0].clip(plan.switch_times[0])
-    boxes = SweptBoxes.concat(parts)
-    counts = [len(p) for p in parts]
-    start = np.repeat(plan.switch_times, counts)
-    stop = np.repeat([*plan.switch_times[1:], np.inf], counts)
-    keep = (boxes.t_hi >= start) & (boxes.t_lo <= stop)
-    return SweptBoxes(
-        np.maximum(boxes.t_lo[keep], start[keep]),
-        np.minimum(boxes.t_hi[keep], stop[keep]),
-        boxes.lo[keep],
-        boxes.hi[keep],
-    )
+
+@njit(cache=True)
+def bounds_meet(bounds, a, b, margin) -> bool:
+    """Whether rows ``a`` and ``b`` have bounding boxes within ``margin`` on every axis."""
+    for k in range(3):
+        if not (
+            bounds[a, k] - margin[k] <= bounds[b, k + 3] and bounds[b, k] <= bounds[a, k + 3] + margin[k]
+        ):
+            return False
+    return True
+
+
+@njit(cache=True)
+def boxes_meet(span, box_t, box, a, b, margin) -> bool:
+    """Whether a swept box of row ``a`` and one of row ``b`` meet in time and, inflated by
+    ``margin`` per axis, in space."""
+    for i in range(span[a, 0], span[a, 0] + span[a, 1]):
+        for j in range(span[b, 0], span[b, 0] + span[b, 1]):
+            if not (box_t[i, 0] <= box_t[j, 1] and box_t[j, 0] <= box_t[i, 1]):
+                continue
+            hit = True
+            for k in range(3):
+                if not (box[i, k] - margin[k] <= box[j, k + 3] and box[j, k] <= box[i, k + 3] + margin[k]):
+                    hit = False
+                    break
+            if hit:
+                return True
+    return False
+
+
+def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
+    """Swept boxes of a trajectory over ``[t0, inf)`` (its hover tail included)."""
+    table = PlanTable(pieces)
+    return table.boxes(table.add(traj))
+
+
+def plan_boxes(plan: Plan, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
+    """Swept boxes of a plan, each piece over its flown window (from its first switch time on)."""
+    table = PlanTable(pieces)
+    return table.boxes(table.add(plan))
 
 
 def obstacle_boxes(
@@ -194,13 +221,8 @@ def conflict(a: SweptBoxes, b: SweptBoxes, margin: ArrayLike) -> bool:
     for boxes of full sizes ``s1, s2`` and position uncertainties ``e1, e2`` it is
     ``(s1 + s2) / 2 + e1 + e2``.
     """
-    if len(a) == 0 or len(b) == 0:
-        return False
-    if not isinstance(margin, np.ndarray) or margin.shape != (3,):
-        margin = np.broadcast_to(np.asarray(margin, float), (3,))
-    # All pairs at once (the lists are short) meet in time; only those are tested in space.
-    i, j = ((a.t_lo[:, None] <= b.t_hi) & (b.t_lo <= a.t_hi[:, None])).nonzero()
-    if len(i) == 0:
-        return False
-    space = (a.lo[i] - margin <= b.hi[j]) & (b.lo[j] <= a.hi[i] + margin)
-    return bool(space.all(axis=-1).any())
+    margin = np.broadcast_to(np.asarray(margin, float), (3,)).copy()
+    box_t = np.concatenate([np.stack([a.t_lo, a.t_hi], 1), np.stack([b.t_lo, b.t_hi], 1)]).reshape(-1, 2)
+    box = np.concatenate([np.concatenate([a.lo, a.hi], 1), np.concatenate([b.lo, b.hi], 1)]).reshape(-1, 6)
+    span = np.array([[0, len(a)], [len(a), len(b)]], dtype=np.int64)
+    return bool(boxes_meet(span, box_t, box, 0, 1, margin))

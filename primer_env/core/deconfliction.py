@@ -1,9 +1,9 @@
 """Robust MADER deconfliction: check, publish candidate, delay check, commit or revert.
 
-One :class:`Deconflictor` runs per drone. A replanning cycle, on the simulation clock:
+Every drone runs the same replanning cycle, on the simulation clock:
 
 1. The planner is given the replanning point A (time ``t_A``) and returns a trajectory from A; it
-   becomes *available* after the planner's compute latency (:meth:`Deconflictor.submit`).
+   becomes *available* after the planner's compute latency (:meth:`Deconfliction.submit`).
 2. *Check*: the candidate plan (the committed plan until ``t_A``, the new trajectory after) is tested
    against every trajectory received from the others so far, committed and candidate. A conflict
    reverts (status ``CONFLICT``); a plan available after ``t_A`` is discarded (``LATE``).
@@ -21,28 +21,28 @@ its check or delay check, and the committed plans are pairwise conflict-free (th
 argument). Conflict tests are conservative (see :mod:`primer_env.core.collision`) and inflated by
 the drone size and both drones' localization-error bounds.
 
+**How it runs.** The whole swarm's cycles are one :class:`Deconfliction`: drone states, what each
+drone holds of the others (the inbox) and the message bus (:mod:`primer_env.core.comm`) are arrays,
+plans are rows of a :class:`PlanTable` (bounding box and swept boxes), and one compiled call
+(:meth:`Deconfliction.run`) processes a step's events, in time order and drone by drone, exactly as
+one drone object per message would. The random delays and back-offs are drawn from the episode's
+generator inside that call, in the order the events happen.
+
 With ``enabled=False`` a plan is committed as soon as it is available (if not late), unchecked.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
 
-from primer_env.core.collision import (
-    SweptBoxes,
-    bounds_meet,
-    conflict,
-    plan_bounds,
-    plan_boxes,
-    trajectory_bounds,
-    trajectory_boxes,
-)
-from primer_env.core.comm import Message, MessageBus
+from primer_env.core import comm
+from primer_env.core.collision import PlanTable, bounds_meet, boxes_meet
+from primer_env.core.comm import MessageBus
 from primer_env.core.trajectory import Plan, Trajectory
 
 #: Tolerance (s) of the event-time tests. Event times are sums of floats (decision time + latency,
@@ -50,6 +50,8 @@ from primer_env.core.trajectory import Plan, Trajectory
 #: due exactly at a substep can land 1e-17 s after it; without the tolerance it would be handled
 #: one substep late, and a plan committing at the end of a step would cost its drone a step.
 EVENT_TOL = 1e-9
+
+FloatArray = NDArray[np.float64]
 
 
 class PlanStatus(IntEnum):
@@ -65,184 +67,355 @@ class PlanStatus(IntEnum):
     ABANDONED = 7  #: dropped in flight: the drone arrived on its committed plan meanwhile
 
 
-@dataclass(frozen=True)
-class TrajectoryMessage:
-    """What a drone broadcasts: its committed plan and, while delay-checking, its candidate plan."""
+#: ``kind`` of a trajectory message on the bus: columns ``a``, ``b`` hold the committed and the
+#: candidate plan's table rows (``-1``: no candidate).
+KIND_TRAJECTORY = 1
+#: Columns of a drone's float state, of its integer state, and of an inbox entry.
+T_AVAIL, T_A, T_COMMIT = range(3)
+STATUS, SEQ, COMMITTED, CANDIDATE, CHECK, TESTS = range(6)
+HELD_SEQ, HELD_COMMITTED, HELD_CANDIDATE = range(3)
+_NONE = -1
 
-    committed: Plan
-    candidate: Plan | None
-    t_from: float  # candidate differs from the committed plan only from here (t_A)
 
-
-class Deconflictor:
-    """The per-drone Robust MADER state machine.
+class Deconfliction:
+    """The Robust MADER cycles of ``num_drones`` drones sharing one message bus.
 
     Args:
-        index: this drone's node index on the bus.
+        num_drones: the drones (nodes ``0..n-1`` of ``bus``).
         margin: centre-to-centre clearance per axis that counts as a conflict
             (drone size plus both localization-error bounds).
-        delta_max: the communication delay bound used for the delay check, in seconds.
+        bus: the message bus; its ``delta_max`` is also the delay-check length.
         enabled: run the check and delay check (``False``: commit unchecked).
     """
 
-    def __init__(self, index: int, margin: ArrayLike, delta_max: float, enabled: bool = True) -> None:
-        self.index = index
+    def __init__(self, num_drones: int, margin: ArrayLike, bus: MessageBus, enabled: bool = True) -> None:
+        self.n = num_drones
         self.margin = np.broadcast_to(np.asarray(margin, float), (3,)).copy()
-        self._margin_tuple = tuple(self.margin.tolist())
-        self.delta_max = float(delta_max)
+        self.bus = bus
+        self.delta_max = bus.delta_max
         self.enabled = enabled
-        self.committed: Plan | None = None
-        self.status = PlanStatus.NONE
-        self.received: dict[int, tuple[int, TrajectoryMessage]] = {}
-        self._seq = 0
-        self._new: Trajectory | None = None
-        self._candidate: Plan | None = None
-        self._candidate_boxes: SweptBoxes | None = None
-        self._t_avail = np.inf
-        self._t_a = np.inf
-        self._t_commit = np.inf
-        self._t_decision = 0.0
-        self._checked: dict[int, Plan] = {}
-        self.t_status = 0.0  # sim time of the last status change
-        #: Wall-clock seconds spent in conflict tests (check and delay check) and the number of
-        #: plans submitted, over this deconflictor's life: benchmarks report their ratio.
-        self.check_seconds = 0.0
-        self.submitted = 0
+        self.table = PlanTable()
+        self.times = np.full((num_drones, 3), np.inf)
+        self.state = np.full((num_drones, 6), _NONE, dtype=np.int64)
+        self.state[:, STATUS] = PlanStatus.NONE
+        self.state[:, [SEQ, TESTS]] = 0
+        self.held = np.full((num_drones, num_drones, 3), _NONE, dtype=np.int64)
+        #: Wall-clock seconds spent in conflict tests (check and delay check) and the plans
+        #: submitted, per drone: benchmarks report their ratio. A compiled call's time is shared
+        #: among the drones by the number of plans each of them tested in it.
+        self.check_seconds = np.zeros(num_drones)
+        self.submitted = np.zeros(num_drones, dtype=np.int64)
+        self._scratch_t = self._scratch = self._objects = np.zeros((0, 2))  # sized to the bus in run
 
-    # -- lifecycle ---------------------------------------------------------------------------
-    def start(self, plan: Plan, t: float, bus: MessageBus) -> None:
-        """Adopt ``plan`` as committed at time ``t`` and announce it."""
-        self.committed = plan
-        self.status = PlanStatus.NONE
-        self._broadcast(t, bus, None)
+    # -- per drone -----------------------------------------------------------------------------
+    def status(self, i: int) -> PlanStatus:
+        return PlanStatus(int(self.state[i, STATUS]))
 
-    @property
-    def busy(self) -> bool:
-        """Whether a plan is in flight (computing or delay-checking)."""
-        return self.status in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
+    def busy(self, i: int) -> bool:
+        """Whether drone ``i`` has a plan in flight (computing or delay-checking)."""
+        return int(self.state[i, STATUS]) in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
 
-    @property
-    def candidate(self) -> Plan | None:
-        """The plan being delay-checked (published as candidate), if any."""
-        return self._candidate if self.status == PlanStatus.DELAY_CHECK else None
+    def committed(self, i: int) -> Plan:
+        return self.table.objects[self.state[i, COMMITTED]]
 
-    def submit(self, traj: Trajectory, t_a: float, t_avail: float, t_decision: float) -> None:
-        """A new trajectory from A (time ``t_a``), decided at ``t_decision``, available at ``t_avail``."""
-        if self.busy:
-            raise RuntimeError(f"drone {self.index} already has a plan in flight")
-        self._new = traj
-        self._t_decision = float(t_decision)
-        self._t_a = float(t_a)
-        self._t_avail = float(t_avail)
-        self.status = PlanStatus.COMPUTING
-        self.submitted += 1
+    def candidate(self, i: int) -> Plan | None:
+        """The plan drone ``i`` is delay-checking (published as candidate), if any."""
+        if self.state[i, STATUS] != PlanStatus.DELAY_CHECK:
+            return None
+        return self.table.objects[self.state[i, CANDIDATE]]
 
-    def abandon(self, t: float, bus: MessageBus) -> PlanStatus | None:
-        """Drop the plan in flight at ``t`` (a published candidate is reverted, so the others stop
-        avoiding it); ``ABANDONED``, or ``None`` when there was none. A drone that has arrived on
-        its committed plan stops planning, and a plan it had in flight must not fly it away."""
-        if self.status == PlanStatus.COMPUTING:
-            return self._finish(PlanStatus.ABANDONED, t)
-        if self.status == PlanStatus.DELAY_CHECK:
-            return self._revert(t, bus, PlanStatus.ABANDONED)
-        return None
+    def held_plans(self, i: int) -> dict[int, tuple[Plan, Plan | None]]:
+        """What drone ``i`` holds from each other drone: ``{sender: (committed, candidate)}``."""
+        objects, out = self.table.objects, {}
+        for s in np.nonzero(self.held[i, :, HELD_SEQ] >= 0)[0].tolist():
+            cand = self.held[i, s, HELD_CANDIDATE]
+            out[s] = (objects[self.held[i, s, HELD_COMMITTED]], None if cand < 0 else objects[cand])
+        return out
 
-    # -- events ------------------------------------------------------------------------------
-    def receive(self, msg: Message, t: float, bus: MessageBus) -> PlanStatus | None:
-        """Store a trajectory message arriving at ``t``; during the delay check, test it.
+    # -- lifecycle -----------------------------------------------------------------------------
+    def start(self, plans: list[Plan], t: float) -> None:
+        """Every drone adopts its plan as committed at ``t`` and announces it; the announcements
+        are delivered at once (everyone knows the start)."""
+        for i, plan in enumerate(plans):
+            self.state[i, COMMITTED] = self.table.add(plan)
+            self.state[i, STATUS] = PlanStatus.NONE
+            self.state[i, SEQ] += 1
+            self.bus.send(
+                t, i, KIND_TRAJECTORY, int(self.state[i, SEQ]), int(self.state[i, COMMITTED]), _NONE
+            )
+        bus = self.bus
+        row_t, row = np.zeros((1, 2)), np.zeros((1, len(comm.COLUMNS)), np.int64)
+        _deliver_all(self.held, bus.times, bus.ints, bus.state, row_t, row)
 
-        Returns ``CONFLICT`` if the message made the candidate revert, else ``None``.
+    def submit(self, i: int, traj: Trajectory, t_a: float, t_avail: float, t_decision: float) -> None:
+        """A new trajectory of drone ``i`` from A (time ``t_a``), decided at ``t_decision``,
+        available at ``t_avail``."""
+        if self.busy(i):
+            raise RuntimeError(f"drone {i} already has a plan in flight")
+        # The committed plan cannot change while the drone computes: the candidate is known now.
+        candidate = self.committed(i).then(traj, t_a, t_decision)
+        self.state[i, CANDIDATE] = self.table.add(candidate)
+        self.state[i, CHECK] = self.table.add(traj)
+        self.times[i, [T_AVAIL, T_A]] = t_avail, t_a
+        self.state[i, STATUS] = PlanStatus.COMPUTING
+        self.submitted[i] += 1
+
+    def run(
+        self,
+        ts: FloatArray,
+        *,
+        steps: int = 0,
+        last_status: NDArray[np.int64] | None = None,
+        wait_until: NDArray[np.int64] | None = None,
+        backoff_steps: int = 0,
+    ) -> tuple[NDArray[np.int64], list[tuple[int, object]]]:
+        """Process every event due by each of the times ``ts`` (one simulation step's substeps).
+
+        At each time, drone by drone: the messages due are delivered, then the drone's timers run.
+        A finished cycle sets ``last_status``; a reverted or late one also makes the drone wait
+        ``1 + rng.integers(0, backoff_steps + 1)`` steps from ``steps`` (``wait_until``), ``rng``
+        being the bus's generator.
+
+        Returns the finished cycles per :data:`OUTCOMES` entry and the Python-object messages
+        delivered, as ``(receiver, payload)`` in arrival order.
         """
-        prev = self.received.get(msg.sender)
-        if prev is None or msg.seq > prev[0]:
-            self.received[msg.sender] = (msg.seq, msg.payload)
-        if self.status == PlanStatus.DELAY_CHECK and self._conflicts_with(msg.payload):
-            return self._revert(t, bus)
-        return None
-
-    def advance(self, t: float, bus: MessageBus) -> PlanStatus | None:
-        """Run the timers at time ``t``; returns the final status if the cycle ended now."""
-        if self.status == PlanStatus.COMPUTING and t >= self._t_avail - EVENT_TOL:
-            if t > self._t_a + EVENT_TOL:
-                return self._finish(PlanStatus.LATE, t)
-            self._candidate = self.committed.then(self._new, self._t_a, self._t_decision)
-            if not self.enabled:
-                return self._commit(t, bus)
-            # The candidate equals the committed plan before A: only the new part needs checks.
-            self._candidate_boxes = None  # built on first need
-            self._checked = {}
-            if self._conflicts_with(*(m for _, m in self.received.values())):
-                return self._finish(PlanStatus.CONFLICT, t)
-            self.status = PlanStatus.DELAY_CHECK
-            self._t_commit = t + self.delta_max
-            self._broadcast(t, bus, self._candidate)
-        if self.status == PlanStatus.DELAY_CHECK and t >= self._t_commit - EVENT_TOL:
-            if t > self._t_a + EVENT_TOL:
-                return self._revert(t, bus, PlanStatus.LATE)
-            return self._commit(t, bus)
-        return None
-
-    def next_event_time(self) -> float:
-        if self.status == PlanStatus.COMPUTING:
-            return self._t_avail
-        if self.status == PlanStatus.DELAY_CHECK:
-            return self._t_commit
-        return np.inf
-
-    # -- internals ---------------------------------------------------------------------------
-    def _conflicts_with(self, *messages: TrajectoryMessage) -> bool:
-        """Whether the candidate conflicts with any plan (committed or candidate) in ``messages``.
-
-        Plans whose bounding box is apart from the candidate's are cleared without building swept
-        boxes. A plan already found clear of this candidate is not tested again (a commit
-        message carries the very plan that was announced as candidate); the checked plans stay
-        referenced so their identities remain unique.
-        """
+        n, bus, table = self.n, self.bus, self.table
+        # Room for every broadcast the call can make: a drone's cycle publishes its candidate and
+        # then commits or reverts (two broadcasts), and no new cycle starts within a call.
+        bus.reserve(2 * n)
+        if len(self._scratch) < len(bus.times):
+            self._scratch_t = np.zeros((len(bus.times), 2))
+            self._scratch = np.zeros((len(bus.times), len(comm.COLUMNS)), dtype=np.int64)
+            self._objects = np.zeros((len(bus.times), 2), dtype=np.int64)
+        last_status = np.zeros(n, np.int64) if last_status is None else last_status
+        wait_until = np.zeros(n, np.int64) if wait_until is None else wait_until
+        outcomes = np.zeros(len(OUTCOMES), dtype=np.int64)
+        scratch_t, scratch, objects = self._scratch_t, self._scratch, self._objects
+        tests_before = self.state[:, TESTS].copy()
         started = time.perf_counter()
-        try:
-            return self._test(messages)
-        finally:
-            self.check_seconds += time.perf_counter() - started
+        count = _run(
+            ts, self.times, self.state, self.held, self.margin,
+            self.delta_max, self.enabled, table.bounds, table.span, table.box_t, table.box,
+            bus.times, bus.ints, bus.state, bus.delays, bus.rng,
+            steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects,
+        )  # fmt: skip
+        spent = time.perf_counter() - started
+        tests = self.state[:, TESTS] - tests_before
+        if tests.sum():
+            self.check_seconds += spent * tests / tests.sum()
+        return outcomes, [(r, bus.payload(a)) for r, a in objects[:count].tolist()]
 
-    def _test(self, messages: tuple[TrajectoryMessage, ...]) -> bool:
-        checked, margin = self._checked, self._margin_tuple
-        bounds = trajectory_bounds(self._new)
-        others = []
-        for msg in messages:
-            for plan in (msg.committed, msg.candidate):
-                if plan is None or id(plan) in checked:
-                    continue
-                checked[id(plan)] = plan
-                if bounds_meet(bounds, plan_bounds(plan), margin):
-                    others.append(plan_boxes(plan))
-        if not others:
-            return False
-        if self._candidate_boxes is None:
-            self._candidate_boxes = trajectory_boxes(self._new)
-        boxes = others[0] if len(others) == 1 else SweptBoxes.concat(others)
-        return conflict(self._candidate_boxes, boxes, self.margin)
+    def abandon(self, i: int, t: float) -> PlanStatus | None:
+        """Drop drone ``i``'s plan in flight at ``t`` (a published candidate is reverted, so the
+        others stop avoiding it); ``ABANDONED``, or ``None`` when there was none. A drone that has
+        arrived on its committed plan stops planning, and a plan it had in flight must not fly it
+        away."""
+        if not self.busy(i):
+            return None
+        self.bus.reserve(1)
+        bus = self.bus
+        _abandon(
+            i, t, self.times, self.state, bus.times, bus.ints, bus.state, bus.delays, self.delta_max, bus.rng
+        )
+        return PlanStatus.ABANDONED
 
-    def _revert(self, t: float, bus: MessageBus, status: PlanStatus = PlanStatus.CONFLICT) -> PlanStatus:
-        """Drop the published candidate and tell the others, so they stop avoiding it."""
-        self._finish(status, t)
-        self._broadcast(t, bus, None)
+
+#: The finished cycles :meth:`Deconfliction.run` counts, in the order of its counts.
+OUTCOMES = (PlanStatus.COMMITTED, PlanStatus.CONFLICT, PlanStatus.LATE)
+
+
+# -- the compiled cycle ------------------------------------------------------------------------
+@njit(cache=True)
+def _conflicts(state, margin, bounds, span, box_t, box, i, committed, candidate) -> bool:
+    """Whether drone ``i``'s new trajectory conflicts with either plan of a message."""
+    check = state[i, CHECK]
+    for plan in (committed, candidate):
+        if plan < 0:
+            continue
+        state[i, TESTS] += 1
+        if bounds_meet(bounds, check, plan, margin) and boxes_meet(span, box_t, box, check, plan, margin):
+            return True
+    return False
+
+
+@njit(cache=True)
+def _finish(times, state, i, status) -> int:
+    state[i, STATUS] = status
+    state[i, CANDIDATE] = _NONE
+    state[i, CHECK] = _NONE
+    times[i, T_AVAIL] = times[i, T_A] = times[i, T_COMMIT] = np.inf
+    return status
+
+
+@njit(cache=True)
+def _broadcast(times, state, i, t, candidate, b_times, b_ints, b_state, delays, delta_max, rng) -> None:
+    state[i, SEQ] += 1
+    comm.send(b_times, b_ints, b_state, delays, delta_max, rng, t, i, KIND_TRAJECTORY, state[i, SEQ],
+              state[i, COMMITTED], candidate)  # fmt: skip
+
+
+@njit(cache=True)
+def _abandon(i, t, times, state, b_times, b_ints, b_state, delays, delta_max, rng) -> None:
+    published = state[i, STATUS] == PlanStatus.DELAY_CHECK
+    _finish(times, state, i, PlanStatus.ABANDONED)
+    if published:
+        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+
+
+@njit(cache=True)
+def _next_event(times, state, b_times, b_state) -> float:
+    t_next = comm.next_arrival(b_times, b_state)
+    for i in range(len(state)):
+        if state[i, STATUS] == PlanStatus.COMPUTING:
+            t_next = min(t_next, times[i, T_AVAIL])
+        elif state[i, STATUS] == PlanStatus.DELAY_CHECK:
+            t_next = min(t_next, times[i, T_COMMIT])
+    return t_next
+
+
+@njit(cache=True)
+def _set_status(i, status, steps, last_status, wait_until, backoff_steps, outcomes, rng) -> None:
+    last_status[i] = status
+    if status == PlanStatus.COMMITTED:
+        outcomes[0] += 1
+    elif status == PlanStatus.CONFLICT:
+        outcomes[1] += 1
+    else:
+        outcomes[2] += 1
+    if (status == PlanStatus.CONFLICT or status == PlanStatus.LATE) and backoff_steps:
+        wait_until[i] = steps + 1 + rng.integers(0, backoff_steps + 1)
+
+
+@njit(cache=True)
+def _deliver(
+    t, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints, b_state, delays,
+    rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects, count,
+) -> int:  # fmt: skip
+    """Deliver every message due by ``t``; returns the Python-object deliveries so far."""
+    # Everything due is taken off first: a zero-delay message sent while these are handled arrives
+    # with the next delivery, as it would with one drone object per message.
+    due = 0
+    while b_state[comm.SIZE] and b_times[0, 0] <= t + EVENT_TOL:
+        comm.pop(b_times, b_ints, b_state, scratch_t[due], scratch[due])
+        due += 1
+    for e in range(due):
+        row = scratch[e]
+        r = row[comm.RECEIVER]
+        if row[comm.KIND] != KIND_TRAJECTORY:
+            objects[count, 0], objects[count, 1] = r, row[comm.A]
+            count += 1
+            continue
+        s = row[comm.SENDER]
+        if held[r, s, HELD_SEQ] < row[comm.SEQ]:
+            held[r, s, HELD_SEQ] = row[comm.SEQ]
+            held[r, s, HELD_COMMITTED] = row[comm.A]
+            held[r, s, HELD_CANDIDATE] = row[comm.B]
+        if state[r, STATUS] == PlanStatus.DELAY_CHECK and _conflicts(
+            state, margin, bounds, span, box_t, box, r, row[comm.A], row[comm.B]
+        ):
+            _finish(times, state, r, PlanStatus.CONFLICT)
+            _broadcast(times, state, r, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+            _set_status(r, PlanStatus.CONFLICT, steps, last_status, wait_until, backoff_steps, outcomes, rng)
+    return count
+
+
+@njit(cache=True)
+def _advance(
+    i, t, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
+    b_times, b_ints, b_state, delays, rng,
+) -> int:  # fmt: skip
+    """Run drone ``i``'s timers at ``t``; the status its cycle finished with, or ``-1``."""
+    if state[i, STATUS] == PlanStatus.COMPUTING and t >= times[i, T_AVAIL] - EVENT_TOL:
+        if t > times[i, T_A] + EVENT_TOL:
+            return _finish(times, state, i, PlanStatus.LATE)
+        if not enabled:
+            state[i, COMMITTED] = state[i, CANDIDATE]
+            _finish(times, state, i, PlanStatus.COMMITTED)
+            _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+            return PlanStatus.COMMITTED
+        # The check: the new part against every plan the drone holds.
+        for s in range(len(state)):
+            if held[i, s, HELD_SEQ] >= 0 and _conflicts(
+                state,
+                margin,
+                bounds,
+                span,
+                box_t,
+                box,
+                i,
+                held[i, s, HELD_COMMITTED],
+                held[i, s, HELD_CANDIDATE],
+            ):
+                return _finish(times, state, i, PlanStatus.CONFLICT)
+        state[i, STATUS] = PlanStatus.DELAY_CHECK
+        times[i, T_COMMIT] = t + delta_max
+        _broadcast(times, state, i, t, state[i, CANDIDATE], b_times, b_ints, b_state, delays, delta_max, rng)
+    if state[i, STATUS] == PlanStatus.DELAY_CHECK and t >= times[i, T_COMMIT] - EVENT_TOL:
+        if t > times[i, T_A] + EVENT_TOL:
+            status = PlanStatus.LATE  # reverted: the others are told below
+        else:
+            state[i, COMMITTED] = state[i, CANDIDATE]
+            status = PlanStatus.COMMITTED
+        _finish(times, state, i, status)
+        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
         return status
+    return _NONE
 
-    def _commit(self, t: float, bus: MessageBus) -> PlanStatus:
-        self.committed = self._candidate
-        self._finish(PlanStatus.COMMITTED, t)
-        self._broadcast(t, bus, None)
-        return PlanStatus.COMMITTED
 
-    def _finish(self, status: PlanStatus, t: float) -> PlanStatus:
-        self.status = status
-        self.t_status = t
-        self._new = self._candidate = self._candidate_boxes = None
-        self._checked: dict[int, Plan] = {}
-        self._t_avail = self._t_a = self._t_commit = np.inf
-        return status
+@njit(cache=True)
+def _run(
+    ts, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
+    b_times, b_ints, b_state, delays, rng, steps, last_status, wait_until, backoff_steps,
+    scratch_t, scratch, outcomes, objects,
+) -> int:  # fmt: skip
+    """The events of one step (see :meth:`Deconfliction.run`); returns the object deliveries."""
+    count = 0
+    t_next = _next_event(times, state, b_times, b_state)
+    for tk in ts:
+        due = tk + EVENT_TOL
+        if t_next > due:
+            continue
+        # Drone by drone, delivering in between: a zero-delay message sent by one drone is seen
+        # by the next one within the same simulation step.
+        for i in range(len(state)):
+            if comm.next_arrival(b_times, b_state) <= due:
+                count = _deliver(
+                    tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
+                    b_state, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch,
+                    outcomes, objects, count,
+                )  # fmt: skip
+            status = state[i, STATUS]
+            if status == PlanStatus.COMPUTING:
+                event = times[i, T_AVAIL]
+            elif status == PlanStatus.DELAY_CHECK:
+                event = times[i, T_COMMIT]
+            else:
+                continue
+            if event <= due:
+                result = _advance(
+                    i, tk, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
+                    b_times, b_ints, b_state, delays, rng,
+                )  # fmt: skip
+                if result != _NONE:
+                    _set_status(i, result, steps, last_status, wait_until, backoff_steps, outcomes, rng)
+        if comm.next_arrival(b_times, b_state) <= due:
+            count = _deliver(
+                tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
+                b_state, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch,
+                outcomes, objects, count,
+            )  # fmt: skip
+        t_next = _next_event(times, state, b_times, b_state)
+    return count
 
-    def _broadcast(self, t: float, bus: MessageBus, candidate: Plan | None) -> None:
-        self._seq += 1
-        msg = TrajectoryMessage(self.committed, candidate, self._t_a if candidate else t)
-        bus.broadcast(t, self.index, "trajectory", self._seq, msg)
+
+@njit(cache=True)
+def _deliver_all(held, b_times, b_ints, b_state, scratch_t, scratch) -> None:
+    """Store every pending trajectory message (the start announcements)."""
+    while b_state[comm.SIZE]:
+        comm.pop(b_times, b_ints, b_state, scratch_t[0], scratch[0])
+        row = scratch[0]
+        r, s = row[comm.RECEIVER], row[comm.SENDER]
+        if row[comm.KIND] == KIND_TRAJECTORY and held[r, s, HELD_SEQ] < row[comm.SEQ]:
+            held[r, s, HELD_SEQ] = row[comm.SEQ]
+            held[r, s, HELD_COMMITTED] = row[comm.A]
+            held[r, s, HELD_CANDIDATE] = row[comm.B]

@@ -365,7 +365,8 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
     planner = build_planner(student_config(s), env.unwrapped.config)
     obs, infos = env.reset(seed=s.seed)
     planner.warm_up(obs)
-    decon = dict(zip(env.possible_agents, env.unwrapped.swarm.decon, strict=True))
+    decon = env.unwrapped.swarm.decon
+    index = {agent: i for i, agent in enumerate(env.possible_agents)}
     # A step's check happens after its decision (availability, then the delay check), and ends
     # before the drone's next decision: the check seconds a drone spends between two decisions
     # are those of the first one's plan.
@@ -375,7 +376,7 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
     def close(agent: str) -> None:
         if agent in open_steps:
             seconds, check_before = open_steps.pop(agent)
-            totals.append(seconds + decon[agent].check_seconds - check_before)
+            totals.append(seconds + decon.check_seconds[index[agent]] - check_before)
 
     while env.agents:
         due = [a for a in env.agents if infos[a]["decision_due"]]
@@ -383,11 +384,11 @@ def _swarm_step_times(s: SuiteSettings, n: int) -> dict[str, float]:
         for agent in due:  # a kept plan costs its planner time too
             close(agent)
             planned.append(planner.last_compute_time[agent])
-            open_steps[agent] = (planned[-1], decon[agent].check_seconds)
+            open_steps[agent] = (planned[-1], float(decon.check_seconds[index[agent]]))
         obs, _, _, _, infos = env.step(actions)
     for agent in list(open_steps):
         close(agent)
-    check = sum(d.check_seconds for d in decon.values()) / max(1, sum(d.submitted for d in decon.values()))
+    check = float(decon.check_seconds.sum()) / max(1, int(decon.submitted.sum()))
     return {"median_ms": 1e3 * float(np.median(totals)),
             "network_selection_ms": 1e3 * float(np.median(planned)), "check_ms": 1e3 * check}  # fmt: skip
 

@@ -170,11 +170,11 @@ def test_a_step_refused_for_a_missing_compute_time_changes_nothing() -> None:
     env.set_compute_time("drone_0", 0.05)  # drone_1 and drone_2 lack theirs
     with pytest.raises(ValueError, match=r"missing for \['drone_1', 'drone_2'\]"):
         env.step({a: np.zeros(22) for a in env.agents})
-    assert env.swarm.t == 0.0 and not any(d.busy for d in env.swarm.decon)
+    assert env.swarm.t == 0.0 and not any(env.swarm.decon.busy(i) for i in range(3))
     for agent in ("drone_1", "drone_2"):
         env.set_compute_time(agent, 0.05)
     env.step({a: np.zeros(22) for a in env.agents})  # the corrected retry goes through
-    assert [d.submitted for d in env.swarm.decon] == [1, 1, 1]
+    assert env.swarm.decon.submitted.tolist() == [1, 1, 1]
 
 
 @pytest.mark.parametrize(("latency", "delta_max"), [(0.05, 0.05), (0.03, 0.07), (0.1, 0.0), (0.15, 0.05)])
