@@ -19,6 +19,7 @@ import functools
 
 import numpy as np
 from gymnasium import spaces
+from numba import njit
 from numpy.typing import NDArray
 
 from primer_env.core.bspline import BSpline
@@ -180,43 +181,54 @@ def encode_slot_groups(
     """:func:`encode_slots` for consecutive groups of the ``k`` entries (obstacles, then agents).
 
     ``groups`` holds ``(count, max_slots, what)`` per group, in order; the counts sum to ``k``.
-    Each group is sorted and padded on its own, as :func:`encode_slots` would; the geometry of
-    all groups is computed in one batch. Returns ``(slots, mask)`` per group.
+    Each group is sorted and padded on its own, as :func:`encode_slots` would; all groups are
+    encoded in one compiled call. Returns ``(slots, mask)`` per group.
     """
     n = len(valid)
-    rows = np.arange(n)[:, None]
-    start = ctrl[:, :, 0] - p[:, None, :]  # the fitted position at the planning time
-    dist = np.where(valid, np.sqrt((start * start).sum(axis=-1)), np.inf)
-    # Distances within TIE_DISTANCE sort by entry index: round-off, which differs between CPUs'
-    # BLAS kernels, must not reorder equidistant entries (symmetric scenes have exact ties).
-    dist = np.round(dist / TIE_DISTANCE)
-    out, orders, first = [], [], 0
+    out, first = [], 0
     for count, max_slots, what in groups:
-        out.append((np.zeros((n, max_slots, SLOT_DIM)), np.zeros((n, max_slots))))
-        group = slice(first, first + count)
-        most = int(valid[:, group].sum(axis=1).max()) if count else 0
+        most = int(valid[:, first : first + count].sum(axis=1).max()) if count and n else 0
         if most > max_slots:
             raise ValueError(f"{most} {what} do not fit in {max_slots} observation slots")
+        slots, mask = np.zeros((n, max_slots, SLOT_DIM)), np.zeros((n, max_slots))
         if most:
-            orders.append(np.argsort(dist[:, group], axis=1, kind="stable")[:, :max_slots] + first)
-        else:
-            orders.append(np.zeros((n, 0), dtype=np.int64))  # nothing known: all padding
+            used = min(max_slots, count)
+            args = (np.ascontiguousarray(ctrl, float), valid, np.ascontiguousarray(sizes, float))
+            _encode_group(
+                *args, np.asarray(p, float), np.asarray(rot, float), first, count, used, slots, mask
+            )
+        out.append((slots, mask))
         first += count
-    order = np.concatenate(orders, axis=1)
-    if order.shape[1] == 0:
-        return out
-    keep = valid[rows, order]
-    # The fit is affine-invariant (the basis sums to one), so fitting in the world frame and then
-    # moving the control points into frame f equals fitting in frame f.
-    local = (ctrl[rows, order] - p[:, None, None, :]) @ rot[:, None]
-    ctrl_part = _clip_unit(local.reshape(n, -1, 30) * (keep[:, :, None] / POS_SCALE))
-    size_part = _clip_unit(sizes[rows, order] * (keep[:, :, None] / BOX_SCALE))
-    col = 0
-    for (slots, mask), group_order in zip(out, orders, strict=True):
-        used = group_order.shape[1]
-        cols = slice(col, col + used)
-        slots[:, :used, :30] = ctrl_part[:, cols]
-        slots[:, :used, 30:] = size_part[:, cols]
-        mask[:, :used] = keep[:, cols]
-        col += used
     return out
+
+
+@njit(cache=True)
+def _encode_group(ctrl, valid, sizes, p, rot, first, count, used, slots, mask) -> None:
+    """Fill ``slots``/``mask`` of the group of entries ``first .. first + count`` for every drone:
+    its ``used`` nearest entries (see :func:`encode_slots`), invalid ones as zeros."""
+    dist = np.empty(count)
+    for i in range(len(valid)):
+        for e in range(count):
+            if valid[i, first + e]:
+                total = 0.0
+                for k in range(3):
+                    d = ctrl[i, first + e, 0, k] - p[i, k]
+                    total += d * d
+                # Distances within TIE_DISTANCE sort by entry index (see TIE_DISTANCE).
+                dist[e] = np.round(np.sqrt(total) / TIE_DISTANCE)
+            else:
+                dist[e] = np.inf
+        order = np.argsort(dist, kind="mergesort")  # stable
+        for slot in range(used):
+            e = first + order[slot]
+            keep = 1.0 if valid[i, e] else 0.0
+            factor, box_factor = keep / POS_SCALE, keep / BOX_SCALE
+            for c in range(NUM_POS_CTRL):
+                for k in range(3):
+                    local = 0.0
+                    for j in range(3):
+                        local += (ctrl[i, e, c, j] - p[i, j]) * rot[i, j, k]
+                    slots[i, slot, 3 * c + k] = min(max(local * factor, -1.0), 1.0)
+            for k in range(3):
+                slots[i, slot, 3 * NUM_POS_CTRL + k] = min(max(sizes[i, e, k] * box_factor, -1.0), 1.0)
+            mask[i, slot] = keep

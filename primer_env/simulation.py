@@ -23,7 +23,7 @@ from primer_env.config import EnvConfig
 from primer_env.core.camera import attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
-from primer_env.core.deconfliction import HELD_COMMITTED, OUTCOMES, Deconfliction, PlanStatus
+from primer_env.core.deconfliction import HELD_COMMITTED, HELD_SEQ, OUTCOMES, Deconfliction, PlanStatus
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
 from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
@@ -417,26 +417,18 @@ class Swarm:
         valid[:, :m], samples[:, :m] = self.perception.predict_all(
             self.t, t_a[:, None] + FIT_TIMES, self.loc_error
         )
-        agents, agents_valid = samples[:, m:], valid[:, m:]
-        # Drones mostly share A and hold the same plans of the others: sample each pair once.
-        unique: dict[tuple[int, float], int] = {}
-        plans, sampled_by, slots = [], [], []
-        for i, t_i in enumerate(t_a.tolist()):
-            for j, plan_row in enumerate(self.decon.held[i, :, HELD_COMMITTED].tolist()):
-                if plan_row < 0:
-                    continue
-                key = (plan_row, t_i)
-                if key not in unique:
-                    unique[key] = len(plans)
-                    plans.append(self.decon.table.objects[plan_row])
-                    sampled_by.append(i)
-                slots.append((i, j, unique[key]))
-        if plans:
-            times = t_a[sampled_by][:, None] + FIT_TIMES
+        # The others' committed plans as each drone holds them, at its own A. Drones mostly share
+        # A and hold the same plans: each (plan, A) pair is sampled once.
+        ii, jj = np.nonzero(self.decon.held[:, :, HELD_SEQ] >= 0)
+        if len(ii):
+            rows = self.decon.held[ii, jj, HELD_COMMITTED]
+            _, a_code = np.unique(t_a, return_inverse=True)  # the few distinct A times
+            _, first, which = np.unique(rows * n + a_code[ii], return_index=True, return_inverse=True)
+            plans = [self.decon.table.objects[r] for r in rows[first].tolist()]
+            times = t_a[ii[first]][:, None] + FIT_TIMES
             pos = self._agent_stack(plans).sample(times, orders=1)[0, :, :, :3]
-            ii, jj, kk = np.array(slots).T
-            agents[ii, jj] = pos[kk]
-            agents_valid[ii, jj] = True
+            samples[ii, m + jj] = pos[which]
+            valid[ii, m + jj] = True
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(

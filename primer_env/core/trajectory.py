@@ -27,6 +27,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from primer_env.core.bspline import BSpline
@@ -136,12 +137,6 @@ def _table_matrix() -> FloatArray:
     return mat
 
 
-def _inverse_powers(h: float) -> FloatArray:
-    """``h ** -nu`` for nu = 0..3 (the chain rule from local time u to time t)."""
-    inv = 1.0 / h
-    return np.array([1.0, inv, inv * inv, inv * inv * inv])
-
-
 def _powers(u: FloatArray) -> FloatArray:
     """``u**0 .. u**3`` along a new last axis (filled in place: cheaper than stacking)."""
     out = np.empty((*u.shape, 4))
@@ -154,6 +149,59 @@ def _powers(u: FloatArray) -> FloatArray:
 
 _START_POS = start_inverse(POS_DEGREE, 2)
 _START_YAW = start_inverse(YAW_DEGREE, 1)
+
+
+@njit(cache=True)
+def _table_of(table_matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
+    """``(NUM_SEG, 4, 16)``: ``table[seg, k, nu * 4 + c]`` multiplies ``u**k`` in the ``nu``-th
+    time derivative of column ``c`` (x, y, z, yaw) inside segment ``seg``."""
+    out = np.empty((NUM_SEG, 4, 16))
+    inv = 1.0 / (duration / NUM_SEG)  # the chain rule from local time u to time t, per order
+    scale = (1.0, inv, inv * inv, inv * inv * inv)
+    npos = pos_ctrl.shape[0]
+    for seg in range(NUM_SEG):
+        for k in range(4):
+            for nu in range(4):
+                row = ((seg * 4 + k) * 4) + nu
+                for c in range(4):
+                    v = 0.0
+                    if c < 3:
+                        for i in range(npos):
+                            v += table_matrix[row, i] * pos_ctrl[i, c]
+                    else:
+                        for i in range(yaw_ctrl.shape[0]):
+                            v += table_matrix[row, npos + i] * yaw_ctrl[i]
+                    out[seg, k, nu * 4 + c] = v * scale[nu]
+    return out
+
+
+@njit(cache=True)
+def _from_action(a, p, v, acc, yaw0, yaw_rate, start_pos, start_yaw):
+    """Control points and duration of the trajectory of action ``a`` from a flat state."""
+    duration = T_MIN + (a[21] + 1.0) * 0.5 * (T_MAX - T_MIN)
+    pos = np.empty((NUM_POS_CTRL, 3))
+    for r in range(3):  # q0..q2 from p, v T, a T^2
+        for c in range(3):
+            pos[r, c] = (
+                start_pos[r, 0] * p[c]
+                + start_pos[r, 1] * (v[c] * duration)
+                + start_pos[r, 2] * (acc[c] * duration**2)
+            )
+    cy, sy = np.cos(yaw0), np.sin(yaw0)
+    for q in range(NUM_FREE_POS):  # q3..q7 from frame f
+        x, y, z = a[3 * q] * POS_SCALE, a[3 * q + 1] * POS_SCALE, a[3 * q + 2] * POS_SCALE
+        pos[3 + q, 0] = cy * x - sy * y + p[0]
+        pos[3 + q, 1] = sy * x + cy * y + p[1]
+        pos[3 + q, 2] = z + p[2]
+    pos[8] = pos[7]
+    pos[9] = pos[7]
+    yaw = np.empty(NUM_YAW_CTRL)
+    for r in range(2):
+        yaw[r] = start_yaw[r, 0] * yaw0 + start_yaw[r, 1] * (yaw_rate * duration)
+    for q in range(NUM_FREE_YAW):
+        yaw[2 + q] = yaw0 + a[15 + q] * YAW_SCALE
+    yaw[8] = yaw[7]
+    return pos, yaw, duration
 
 
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
@@ -222,14 +270,23 @@ class Trajectory:
             raise ValueError(f"duration must be a finite number > 0 s, got {self.duration!r}")
         if not math.isfinite(self.t0):
             raise ValueError(f"t0 must be a finite time in s, got {self.t0!r}")
-        ctrl = np.zeros((NUM_POS_CTRL + NUM_YAW_CTRL, 4))
-        ctrl[:NUM_POS_CTRL, :3] = self.pos_ctrl
-        ctrl[NUM_POS_CTRL:, 3] = self.yaw_ctrl
-        # _table[seg, k, nu * 4 + c] multiplies u**k in d^nu/dt^nu of column c (x, y, z, yaw)
-        # inside segment seg: one lookup and one batched matmul give every sampled quantity.
-        table = (_table_matrix() @ ctrl).reshape(NUM_SEG, 4, 4, 4)
-        table *= _inverse_powers(self.duration / NUM_SEG)[:, None]
-        object.__setattr__(self, "_table", table.reshape(NUM_SEG, 4, 16))
+        # One lookup and one batched matmul with _table give every sampled quantity.
+        pos, yaw = np.asarray(self.pos_ctrl, float), np.asarray(self.yaw_ctrl, float)
+        object.__setattr__(self, "_table", _table_of(_table_matrix(), pos, yaw, float(self.duration)))
+
+    @classmethod
+    def _of(cls, pos_ctrl: FloatArray, yaw_ctrl: FloatArray, duration: float, t0: float) -> Trajectory:
+        """A trajectory from arrays known to be valid (no checks)."""
+        traj = object.__new__(cls)
+        for name, value in (
+            ("pos_ctrl", pos_ctrl),
+            ("yaw_ctrl", yaw_ctrl),
+            ("duration", duration),
+            ("t0", t0),
+        ):
+            object.__setattr__(traj, name, value)
+        object.__setattr__(traj, "_table", _table_of(_table_matrix(), pos_ctrl, yaw_ctrl, duration))
+        return traj
 
     @functools.cached_property
     def pos(self) -> BSpline:
@@ -254,19 +311,14 @@ class Trajectory:
     def from_action(action: ArrayLike, state: FlatState, t0: float) -> Trajectory:
         """Build the trajectory that starts at ``state`` (time ``t0``) from a normalized action."""
         a = validate_action(action)
-        duration = duration_from_action(a[21])
-        q_start, y_start = start_ctrl(state, duration)
-        free_f = a[:15].reshape(NUM_FREE_POS, 3) * POS_SCALE
-        # Filled in place: q0..q2 from the state, q3..q7 free, q8 = q9 = q7 (at rest).
-        pos = np.empty((NUM_POS_CTRL, 3))
-        pos[:3] = q_start
-        np.add(free_f @ yaw_rotation(state.yaw).T, state.p, out=pos[FREE_POS])
-        pos[8:] = pos[7]
-        yaw = np.empty(NUM_YAW_CTRL)  # y0, y1 from the state, y2..y7 free, y8 = y7
-        yaw[:2] = y_start
-        np.add(state.yaw, a[15:21] * YAW_SCALE, out=yaw[FREE_YAW])
-        yaw[8] = yaw[7]
-        return Trajectory(pos, yaw, duration, t0)
+        p, v, acc = (np.asarray(x, float) for x in (state.p, state.v, state.a))
+        # q0..q2 from the state, q3..q7 free (frame f), q8 = q9 = q7 (at rest); y0, y1 from the
+        # state, y2..y7 free, y8 = y7.
+        args = (float(state.yaw), float(state.yaw_rate), _START_POS, _START_YAW)
+        pos, yaw, duration = _from_action(a, p, v, acc, *args)
+        if not math.isfinite(t0):
+            raise ValueError(f"t0 must be a finite time in s, got {t0!r}")
+        return Trajectory._of(pos, yaw, duration, float(t0))
 
     def to_action(self, state: FlatState) -> FloatArray:
         """The normalized action of this trajectory relative to ``state`` (its frame f)."""
