@@ -2,8 +2,8 @@
 
     python -m primer_env.bench [--steps 2000] [--repeats 3] [--drones 1 3 8 16 32 64] [--obstacles 2]
 
-Position exchange, deconfliction on, small random actions (the drones stay in the arena, so the
-checks run). Runs in this process on one core (BLAS threads pinned to 1). For each drone count it
+Position exchange (the default 3 m circle, grown to ``0.06 n`` m beyond 50 drones so that they start
+apart), deconfliction on, small random actions (the drones stay in the arena, so the checks run). Runs in this process on one core (BLAS threads pinned to 1). For each drone count it
 prints the median over ``--repeats`` timed runs of env steps/s and agent-steps/s (steps/s times
 the drones), the wall time per drone-step, and, from one further run with a timer around each
 stage, the share of a step spent in each :data:`STAGES` entry (the timers cost a little, so the
@@ -49,6 +49,9 @@ STAGES: dict[str, tuple[tuple[str, str | None, str], ...]] = {
                     ("primer_env.simulation", "Swarm", "_prepare_contexts")),
 }  # fmt: skip
 OTHER = "env API"
+#: Growth of the exchange circle beyond 50 drones (m per drone): starts 0.38 m apart, clear of the
+#: 0.3 m of drone size and localization error; the default 3 m circle holds up to 62.
+RADIUS_PER_DRONE = 0.06
 
 
 def _stepper(num_drones: int, num_obstacles: int, seed: int) -> Callable[[], None]:
@@ -56,7 +59,11 @@ def _stepper(num_drones: int, num_obstacles: int, seed: int) -> Callable[[], Non
     from primer_env import parallel_env
 
     env = parallel_env(
-        scenario="position_exchange", num_drones=num_drones, num_obstacles=num_obstacles, deconfliction=True
+        scenario="position_exchange",
+        num_drones=num_drones,
+        num_obstacles=num_obstacles,
+        radius=max(3.0, RADIUS_PER_DRONE * num_drones),
+        deconfliction=True,
     )
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
