@@ -12,12 +12,11 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
-_G_VEC = np.array([0.0, 0.0, GRAVITY])
-_E_Z = np.array([0.0, 0.0, 1.0])
 
 
 def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
@@ -27,38 +26,38 @@ def attitude_from_flat(acc: ArrayLike, yaw: ArrayLike) -> FloatArray:
     axis ``(a + g e_z) / |a + g e_z|``. Free fall straight down (thrust axis ``-e_z``) is singular
     for this chart; it is resolved by flipping about the x axis.
     """
-    acc = np.atleast_2d(np.asarray(acc, dtype=float))
-    yaw = np.atleast_1d(np.asarray(yaw, dtype=float))
-    xi = acc + _G_VEC
-    norm = np.sqrt((xi * xi).sum(axis=1, keepdims=True))
-    zb = np.where(norm > 1e-9, xi / np.maximum(norm, 1e-12), _E_Z)
-    a, b, c = zb[:, 0], zb[:, 1], zb[:, 2]
-    # R_abc (the minimal rotation e_z -> zb, Rodrigues) has columns e_x - a w and e_y - b w with
-    # w = (a, b, 0) / (1 + c) + e_z; the heading then rotates them by the yaw in their plane.
-    w = zb / np.maximum(1.0 + c, 1e-9)[:, None]
-    w[:, 2] = 1.0
-    cy, sy = np.cos(yaw), np.sin(yaw)
-    # The columns are written in place (cheaper than stacking for the env's many small batches).
-    rot = np.empty((len(zb), 3, 3))
-    np.multiply(-(a * cy + b * sy)[:, None], w, out=rot[:, :, 0])
-    rot[:, 0, 0] += cy
-    rot[:, 1, 0] += sy
-    np.multiply(-(b * cy - a * sy)[:, None], w, out=rot[:, :, 1])
-    rot[:, 0, 1] -= sy
-    rot[:, 1, 1] += cy
-    rot[:, :, 2] = zb
-    flip = c < -1.0 + 1e-9
-    if flip.any():  # thrust straight down: that chart is singular, flip about x (then the yaw)
-        cf, sf = np.cos(yaw[flip]), np.sin(yaw[flip])
-        rot[flip] = np.diag([1.0, -1.0, -1.0]) @ np.stack(
-            [
-                np.stack([cf, -sf, 0 * cf], -1),
-                np.stack([sf, cf, 0 * cf], -1),
-                np.tile([0.0, 0.0, 1.0], (len(cf), 1)),
-            ],
-            axis=1,
-        )
+    acc = np.ascontiguousarray(np.atleast_2d(np.asarray(acc, dtype=float)))
+    yaw = np.ascontiguousarray(np.atleast_1d(np.asarray(yaw, dtype=float)))
+    rot = np.empty((len(acc), 3, 3))
+    _attitudes(acc, np.broadcast_to(yaw, (len(acc),)).copy() if len(yaw) != len(acc) else yaw, rot)
     return rot
+
+
+@njit(cache=True)
+def _attitudes(acc, yaw, rot) -> None:
+    for r in range(len(acc)):
+        xi0, xi1, xi2 = acc[r, 0], acc[r, 1], acc[r, 2] + GRAVITY
+        norm = np.sqrt(xi0 * xi0 + xi1 * xi1 + xi2 * xi2)
+        if norm > 1e-9:
+            scale = max(norm, 1e-12)
+            a, b, c = xi0 / scale, xi1 / scale, xi2 / scale
+        else:
+            a, b, c = 0.0, 0.0, 1.0
+        cy, sy = np.cos(yaw[r]), np.sin(yaw[r])
+        if c < -1.0 + 1e-9:  # thrust straight down: that chart is singular, flip about x (then the yaw)
+            rot[r, 0, 0], rot[r, 0, 1], rot[r, 0, 2] = cy, -sy, 0.0
+            rot[r, 1, 0], rot[r, 1, 1], rot[r, 1, 2] = -sy, -cy, -0.0
+            rot[r, 2, 0], rot[r, 2, 1], rot[r, 2, 2] = -0.0, -0.0, -1.0
+            continue
+        # R_abc (the minimal rotation e_z -> zb, Rodrigues) has columns e_x - a w and e_y - b w
+        # with w = (a, b, 0) / (1 + c) + e_z; the heading then rotates them by the yaw in their plane.
+        d = max(1.0 + c, 1e-9)
+        w0, w1, w2 = a / d, b / d, 1.0
+        k0 = -(a * cy + b * sy)
+        k1 = -(b * cy - a * sy)
+        rot[r, 0, 0], rot[r, 1, 0], rot[r, 2, 0] = k0 * w0 + cy, k0 * w1 + sy, k0 * w2
+        rot[r, 0, 1], rot[r, 1, 1], rot[r, 2, 1] = k1 * w0 - sy, k1 * w1 + cy, k1 * w2
+        rot[r, 0, 2], rot[r, 1, 2], rot[r, 2, 2] = a, b, c
 
 
 @dataclass(frozen=True)
@@ -96,15 +95,14 @@ class Camera:
     ) -> tuple[NDArray[np.bool_], NDArray[np.bool_], FloatArray]:
         """:meth:`in_fov`, :meth:`in_range` and the cosine of each point's angle off the camera
         axis, from one pass over the geometry (same shapes as :meth:`in_fov`)."""
-        rot = np.asarray(rot, float).reshape(-1, 3, 3)
-        cam_pos = np.atleast_2d(np.asarray(cam_pos, float))
-        rel = _points(points, len(cam_pos)) - cam_pos[:, None, :]
-        body = rel @ rot  # rows R^T (P - p)
-        x = body[..., 0]
-        dist = np.sqrt((rel * rel).sum(axis=-1))
-        in_range = dist <= self.depth
-        inside = (np.abs(body[..., 1]) <= self.tan_half_x * x) & (np.abs(body[..., 2]) <= self.tan_half_y * x)
-        return (x > 0.0) & inside & in_range, in_range, x / np.maximum(dist, 1e-9)
+        rot = np.ascontiguousarray(np.asarray(rot, float).reshape(-1, 3, 3))
+        cam_pos = np.ascontiguousarray(np.atleast_2d(np.asarray(cam_pos, float)))
+        points = np.ascontiguousarray(_points(points, len(cam_pos)))
+        shape = points.shape[:-1]
+        in_view, in_range = np.empty(shape, dtype=bool), np.empty(shape, dtype=bool)
+        cos = np.empty(shape)
+        _view(rot, cam_pos, points, self.tan_half_x, self.tan_half_y, self.depth, in_view, in_range, cos)
+        return in_view, in_range, cos
 
     def in_range(self, cam_pos: ArrayLike, points: ArrayLike) -> NDArray[np.bool_]:
         """Whether each point is within ``depth`` of the camera; shape ``(n, m)``."""
@@ -124,6 +122,24 @@ class Camera:
             Boolean array of shape ``(n, m)``.
         """
         return self.view(rot, cam_pos, points)[0]
+
+
+@njit(cache=True)
+def _view(rot, cam, points, tan_x, tan_y, depth, in_view, in_range, cos) -> None:
+    for r in range(len(cam)):
+        for i in range(points.shape[1]):
+            rel0 = points[r, i, 0] - cam[r, 0]
+            rel1 = points[r, i, 1] - cam[r, 1]
+            rel2 = points[r, i, 2] - cam[r, 2]
+            # The body frame: rows R^T (P - p).
+            x = rel0 * rot[r, 0, 0] + rel1 * rot[r, 1, 0] + rel2 * rot[r, 2, 0]
+            y = rel0 * rot[r, 0, 1] + rel1 * rot[r, 1, 1] + rel2 * rot[r, 2, 1]
+            z = rel0 * rot[r, 0, 2] + rel1 * rot[r, 1, 2] + rel2 * rot[r, 2, 2]
+            dist = np.sqrt(rel0 * rel0 + rel1 * rel1 + rel2 * rel2)
+            in_range[r, i] = dist <= depth
+            inside = abs(y) <= tan_x * x and abs(z) <= tan_y * x
+            in_view[r, i] = x > 0.0 and inside and in_range[r, i]
+            cos[r, i] = x / max(dist, 1e-9)
 
 
 def _points(points: ArrayLike, n: int) -> FloatArray:
