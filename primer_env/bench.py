@@ -2,9 +2,10 @@
 
     python -m primer_env.bench [--steps 2000] [--repeats 3] [--drones 1 3 8 16 32 64] [--obstacles 2]
 
-Position exchange (the default 3 m circle, grown to ``0.06 n`` m beyond 50 drones so that they start
-apart), deconfliction on, small random actions (the drones stay in the arena, so the checks run). Runs in this process on one core (BLAS threads pinned to 1). For each drone count it
-prints the median over ``--repeats`` timed runs of env steps/s and agent-steps/s (steps/s times
+Position exchange (the default 3 m circle, grown to ``0.06 n`` m beyond 50 drones so that they
+start apart), deconfliction on, small random actions (the drones stay in the arena, so the checks
+run). Runs in this process on one core (BLAS threads pinned to 1). For each drone count it prints
+the median over ``--repeats`` timed runs of env steps/s and agent-steps/s (steps/s times
 the drones), the wall time per drone-step, and, from one further run with a timer around each
 stage, the share of a step spent in each :data:`STAGES` entry (the timers cost a little, so the
 shares come from their own run). A benchmark, not a test.
