@@ -37,7 +37,7 @@ STAGES: dict[str, tuple[tuple[str, str | None, str], ...]] = {
     "perception": (("primer_env.core.camera", "Camera", "view"),
                    ("primer_env.simulation", "Swarm", "_detect"),
                    ("primer_env.simulation", "Swarm", "_share_tracks")),
-    "dynamics": (("primer_env.core.trajectory", "PlanStack", "sample"),
+    "dynamics": (("primer_env.simulation", "Swarm", "_sample_committed"),
                  ("primer_env.simulation", "Swarm", "_drift_errors"),
                  ("primer_env.core.obstacles", "TrefoilObstacles", "position"),
                  ("primer_env.simulation", None, "attitude_from_flat")),

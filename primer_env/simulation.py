@@ -23,10 +23,18 @@ from primer_env.config import EnvConfig
 from primer_env.core.camera import attitude_from_flat
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
-from primer_env.core.deconfliction import HELD_COMMITTED, HELD_SEQ, OUTCOMES, Deconfliction, PlanStatus
+from primer_env.core.deconfliction import (
+    COMMITTED,
+    HELD_COMMITTED,
+    HELD_SEQ,
+    OUTCOMES,
+    Deconfliction,
+    PlanStatus,
+)
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import Perception, PerceptionConfig
-from primer_env.core.trajectory import FlatState, Plan, PlanStack, Trajectory
+from primer_env.core.plan_store import sample_rows
+from primer_env.core.trajectory import FlatState, Plan, Trajectory, validate_action
 from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
 from primer_env.scenarios import Scenario
 
@@ -110,8 +118,6 @@ class Swarm:
         self.last_status = np.full(self.n, int(PlanStatus.NONE))
         self._track_seq = 0
         self.wait_until = rng.integers(0, cfg.backoff_steps + 1, self.n)  # each drone's phase
-        self._stack: PlanStack | None = None
-        self._agents_stack: PlanStack | None = None
         # Box sizes of every drone's obstacle, then agent entries (constant over the episode).
         self._slot_sizes = np.concatenate(
             [
@@ -147,12 +153,14 @@ class Swarm:
         """How far ahead of a decision each drone's replanning point A lies (whole sim steps)."""
         return self.cfg.lookahead(self.last_latency)
 
-    def _committed_stack(self) -> PlanStack:
-        """Every drone's committed plan, stacked for sampling; rebuilt only after commits."""
-        plans = [self.decon.committed(i) for i in range(self.n)]
-        if self._stack is None or not self._stack.matches(plans):
-            self._stack = PlanStack(plans)
-        return self._stack
+    def _sample_committed(self, times: FloatArray, orders: int = 4) -> FloatArray:
+        """Raw samples ``(orders, n, k, 4)`` of every drone's committed plan at ``times`` ``(n, k)``."""
+        return self._sample(self.decon.state[:, COMMITTED], times, orders)
+
+    def _sample(self, rows: NDArray[np.int64], times: FloatArray, orders: int) -> FloatArray:
+        store = self.decon.store
+        return sample_rows(store.table, store.timing, store.pieces, store.starts, store.count, rows,
+                           np.ascontiguousarray(times), orders)  # fmt: skip
 
     def _prepare_contexts(
         self, samples: FloatArray | None = None, lookahead: FloatArray | None = None
@@ -166,7 +174,7 @@ class Swarm:
             lookahead = self._lookaheads()
         if samples is None:
             times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
-            samples = self._committed_stack().sample(times)
+            samples = self._sample_committed(times)
         due = np.array([self.decision_due(i) for i in range(self.n)], dtype=bool)
         at_a = samples[:, np.arange(self.n), due.astype(np.int64)]  # (4, n, 4): the state at A
         # Array views of the contexts, for the batched observation and the infos.
@@ -185,9 +193,10 @@ class Swarm:
         already submitted one in this step)."""
         if not self.due[i] or self.decon.busy(i):
             return False
-        ctx = self._context(i)
-        traj = Trajectory.from_action(action, ctx.state, ctx.t_a)
-        self.decon.submit(i, traj, ctx.t_a, ctx.t_decision + latency, ctx.t_decision)
+        at_a, _, t_a = self._ctx_arrays
+        self.decon.submit_action(
+            i, validate_action(action), at_a[:, i], float(t_a[i]), self.t + latency, self.t
+        )
         self.last_latency[i] = latency
         self.last_status[i] = int(PlanStatus.COMPUTING)
         if compute_time is not None:
@@ -225,7 +234,7 @@ class Swarm:
         times[:, :k] = ts
         lookahead = self._lookaheads()  # no submits until the next step: valid for the contexts too
         times[:, k] = ts[-1] + lookahead
-        raw_all = self._committed_stack().sample(times)
+        raw_all = self._sample_committed(times)
         raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)
         p, a, j = raw[0, ..., :3], raw[2, ..., :3], raw[3, ..., :3]  # raw[1:]: v, a, j stacked
         yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
@@ -376,7 +385,7 @@ class Swarm:
         near = ~self.arrived & close.any(axis=0)
         if not near.any():
             return now
-        ends = np.array([self.decon.committed(i).last.pos_ctrl[-1] for i in range(self.n)])
+        ends = self.decon.store.end_points(self.decon.state[:, COMMITTED])
         plan_ok = np.linalg.norm(ends - self.goals, axis=1) <= tol
         for i in np.nonzero(near & plan_ok)[0]:
             self.arrived[i] = now[i] = True
@@ -386,12 +395,6 @@ class Swarm:
         return now
 
     # -- observation -------------------------------------------------------------------------
-    def _agent_stack(self, plans: list[Plan]) -> PlanStack:
-        """The others' plans as the observations sample them; rebuilt only when one changes."""
-        if self._agents_stack is None or not self._agents_stack.matches(plans):
-            self._agents_stack = PlanStack(plans)
-        return self._agents_stack
-
     def _observed_sizes(self, known: NDArray[np.bool_]) -> FloatArray:
         """Box edges of every slot entry ``(n, m + n, 3)``: the true ones, the obstacles' grown by
         ``2 * track_growth * age``, ``age`` being the time since the detection the drone's
@@ -424,9 +427,8 @@ class Swarm:
             rows = self.decon.held[ii, jj, HELD_COMMITTED]
             _, a_code = np.unique(t_a, return_inverse=True)  # the few distinct A times
             _, first, which = np.unique(rows * n + a_code[ii], return_index=True, return_inverse=True)
-            plans = [self.decon.table.objects[r] for r in rows[first].tolist()]
             times = t_a[ii[first]][:, None] + FIT_TIMES
-            pos = self._agent_stack(plans).sample(times, orders=1)[0, :, :, :3]
+            pos = self._sample(rows[first], times, orders=1)[0, :, :, :3]
             samples[ii, m + jj] = pos[which]
             valid[ii, m + jj] = True
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders

@@ -23,7 +23,7 @@ the drone size and both drones' localization-error bounds.
 
 **How it runs.** The whole swarm's cycles are one :class:`Deconfliction`: drone states, what each
 drone holds of the others (the inbox) and the message bus (:mod:`primer_env.core.comm`) are arrays,
-plans are rows of a :class:`PlanTable` (bounding box and swept boxes), and one compiled call
+plans are rows of a :class:`~primer_env.core.plan_store.PlanStore`, and one compiled call
 (:meth:`Deconfliction.run`) processes a step's events, in time order and drone by drone, exactly as
 one drone object per message would. The random delays and back-offs are drawn from the episode's
 generator inside that call, in the order the events happen.
@@ -41,9 +41,10 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from primer_env.core import comm
-from primer_env.core.collision import PlanTable, bounds_meet, boxes_meet
+from primer_env.core.collision import bounds_meet, boxes_meet
 from primer_env.core.comm import MessageBus
-from primer_env.core.trajectory import Plan, Trajectory
+from primer_env.core.plan_store import PlanStore, submit_rows
+from primer_env.core.trajectory import START_POS, START_YAW, Plan, Trajectory, table_matrix
 
 #: Tolerance (s) of the event-time tests. Event times are sums of floats (decision time + latency,
 #: then + delta_max) while the simulation's substep times come from integer counters, so an event
@@ -94,7 +95,7 @@ class Deconfliction:
         self.bus = bus
         self.delta_max = bus.delta_max
         self.enabled = enabled
-        self.table = PlanTable()
+        self.store = PlanStore()
         self.times = np.full((num_drones, 3), np.inf)
         self.state = np.full((num_drones, 6), _NONE, dtype=np.int64)
         self.state[:, STATUS] = PlanStatus.NONE
@@ -116,20 +117,20 @@ class Deconfliction:
         return int(self.state[i, STATUS]) in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
 
     def committed(self, i: int) -> Plan:
-        return self.table.objects[self.state[i, COMMITTED]]
+        return self.store.plan(int(self.state[i, COMMITTED]))
 
     def candidate(self, i: int) -> Plan | None:
         """The plan drone ``i`` is delay-checking (published as candidate), if any."""
         if self.state[i, STATUS] != PlanStatus.DELAY_CHECK:
             return None
-        return self.table.objects[self.state[i, CANDIDATE]]
+        return self.store.plan(int(self.state[i, CANDIDATE]))
 
     def held_plans(self, i: int) -> dict[int, tuple[Plan, Plan | None]]:
         """What drone ``i`` holds from each other drone: ``{sender: (committed, candidate)}``."""
-        objects, out = self.table.objects, {}
+        plan, out = self.store.plan, {}
         for s in np.nonzero(self.held[i, :, HELD_SEQ] >= 0)[0].tolist():
-            cand = self.held[i, s, HELD_CANDIDATE]
-            out[s] = (objects[self.held[i, s, HELD_COMMITTED]], None if cand < 0 else objects[cand])
+            committed, cand = (int(x) for x in self.held[i, s, [HELD_COMMITTED, HELD_CANDIDATE]])
+            out[s] = (plan(committed), None if cand < 0 else plan(cand))
         return out
 
     # -- lifecycle -----------------------------------------------------------------------------
@@ -137,7 +138,7 @@ class Deconfliction:
         """Every drone adopts its plan as committed at ``t`` and announces it; the announcements
         are delivered at once (everyone knows the start)."""
         for i, plan in enumerate(plans):
-            self.state[i, COMMITTED] = self.table.add(plan)
+            self.state[i, COMMITTED] = self.store.add(plan)
             self.state[i, STATUS] = PlanStatus.NONE
             self.state[i, SEQ] += 1
             self.bus.send(
@@ -150,15 +151,59 @@ class Deconfliction:
     def submit(self, i: int, traj: Trajectory, t_a: float, t_avail: float, t_decision: float) -> None:
         """A new trajectory of drone ``i`` from A (time ``t_a``), decided at ``t_decision``,
         available at ``t_avail``."""
-        if self.busy(i):
-            raise RuntimeError(f"drone {i} already has a plan in flight")
+        self._check_idle(i)
         # The committed plan cannot change while the drone computes: the candidate is known now.
         candidate = self.committed(i).then(traj, t_a, t_decision)
-        self.state[i, CANDIDATE] = self.table.add(candidate)
-        self.state[i, CHECK] = self.table.add(traj)
-        self.times[i, [T_AVAIL, T_A]] = t_avail, t_a
+        self._computing(i, self.store.add(candidate), self.store.add(traj), t_a, t_avail)
+
+    def submit_action(
+        self, i: int, action: FloatArray, state: FloatArray, t_a: float, t_avail: float, t_decision: float
+    ) -> None:
+        """:meth:`submit` of the trajectory of a valid ``action`` from drone ``i``'s state at A
+        (``state``: its raw samples ``(4, 4)`` there), built in the store without Python objects."""
+        self._check_idle(i)
+        store = self.store
+        if store.used[1] + 2 > len(store.count):
+            self._compact()
+        store.reserve(1, 2)
+        cand, check = submit_rows(
+            action, state, t_a, t_decision, int(self.state[i, COMMITTED]), store.bezier, table_matrix(),
+            START_POS, START_YAW, store.table, store.ctrl, store.yaw, store.timing, store.pieces,
+            store.starts, store.count, store.used, store.bounds, store.span, store.box_t, store.box,
+        )  # fmt: skip
+        self._computing(i, cand, check, t_a, t_avail)
+
+    def _check_idle(self, i: int) -> None:
+        if self.busy(i):
+            raise RuntimeError(f"drone {i} already has a plan in flight")
+
+    def _computing(self, i: int, candidate: int, check: int, t_a: float, t_avail: float) -> None:
+        self.state[i, CANDIDATE], self.state[i, CHECK] = candidate, check
+        self.times[i, T_AVAIL], self.times[i, T_A] = t_avail, t_a
         self.state[i, STATUS] = PlanStatus.COMPUTING
         self.submitted[i] += 1
+
+    def _compact(self) -> None:
+        """Drop the store's rows that nothing refers to any more, when that frees half of it."""
+        bus = self.bus
+        pending = bus.ints[: bus.state[comm.SIZE]]
+        pending = pending[pending[:, comm.KIND] == KIND_TRAJECTORY][:, [comm.A, comm.B]]
+        live = np.concatenate([
+            self.state[:, [COMMITTED, CANDIDATE, CHECK]].ravel(),
+            self.held[:, :, [HELD_COMMITTED, HELD_CANDIDATE]].ravel(),
+            pending.ravel(),
+        ])  # fmt: skip
+        if len(np.unique(live[live >= 0])) > len(self.store.count) // 2:
+            return  # mostly alive: let the store grow instead
+        row_map = np.append(self.store.compact(live), -1)  # index -1 (no row) stays -1
+        for arr, cols in (
+            (self.state, [COMMITTED, CANDIDATE, CHECK]),
+            (self.held, [HELD_COMMITTED, HELD_CANDIDATE]),
+        ):
+            arr[..., cols] = row_map[arr[..., cols]]
+        mine = bus.ints[: bus.state[comm.SIZE], comm.KIND] == KIND_TRAJECTORY
+        for col in (comm.A, comm.B):
+            bus.ints[: bus.state[comm.SIZE], col][mine] = row_map[bus.ints[: bus.state[comm.SIZE], col][mine]]
 
     def run(
         self,
@@ -179,7 +224,7 @@ class Deconfliction:
         Returns the finished cycles per :data:`OUTCOMES` entry and the Python-object messages
         delivered, as ``(receiver, payload)`` in arrival order.
         """
-        n, bus, table = self.n, self.bus, self.table
+        n, bus, table = self.n, self.bus, self.store
         # Room for every broadcast the call can make: a drone's cycle publishes its candidate and
         # then commits or reverts (two broadcasts), and no new cycle starts within a call.
         bus.reserve(2 * n)

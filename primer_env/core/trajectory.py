@@ -22,7 +22,6 @@ about z by the drone's yaw there.
 from __future__ import annotations
 
 import functools
-import itertools
 import math
 from dataclasses import dataclass
 
@@ -129,8 +128,8 @@ def _sample_matrix() -> FloatArray:
 
 
 @functools.cache
-def _table_matrix() -> FloatArray:
-    """:func:`_sample_matrix` laid out as ``(NUM_SEG * power * nu, 19)`` for one matmul."""
+def table_matrix() -> FloatArray:
+    """:func:`_sample_matrix` laid out as ``(NUM_SEG * power * nu, 19)``: rows of :func:`sample_table`."""
     mat = _sample_matrix().transpose(1, 2, 0, 3).reshape(-1, NUM_POS_CTRL + NUM_YAW_CTRL)
     mat = np.ascontiguousarray(mat)
     mat.setflags(write=False)
@@ -147,12 +146,12 @@ def _powers(u: FloatArray) -> FloatArray:
     return out
 
 
-_START_POS = start_inverse(POS_DEGREE, 2)
-_START_YAW = start_inverse(YAW_DEGREE, 1)
+START_POS = start_inverse(POS_DEGREE, 2)
+START_YAW = start_inverse(YAW_DEGREE, 1)
 
 
 @njit(cache=True)
-def _table_of(table_matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
+def sample_table(matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
     """``(NUM_SEG, 4, 16)``: ``table[seg, k, nu * 4 + c]`` multiplies ``u**k`` in the ``nu``-th
     time derivative of column ``c`` (x, y, z, yaw) inside segment ``seg``."""
     out = np.empty((NUM_SEG, 4, 16))
@@ -167,16 +166,16 @@ def _table_of(table_matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
                     v = 0.0
                     if c < 3:
                         for i in range(npos):
-                            v += table_matrix[row, i] * pos_ctrl[i, c]
+                            v += matrix[row, i] * pos_ctrl[i, c]
                     else:
                         for i in range(yaw_ctrl.shape[0]):
-                            v += table_matrix[row, npos + i] * yaw_ctrl[i]
+                            v += matrix[row, npos + i] * yaw_ctrl[i]
                     out[seg, k, nu * 4 + c] = v * scale[nu]
     return out
 
 
 @njit(cache=True)
-def _from_action(a, p, v, acc, yaw0, yaw_rate, start_pos, start_yaw):
+def from_action_arrays(a, p, v, acc, yaw0, yaw_rate, start_pos, start_yaw):
     """Control points and duration of the trajectory of action ``a`` from a flat state."""
     duration = T_MIN + (a[21] + 1.0) * 0.5 * (T_MAX - T_MIN)
     pos = np.empty((NUM_POS_CTRL, 3))
@@ -207,8 +206,8 @@ def _from_action(a, p, v, acc, yaw0, yaw_rate, start_pos, start_yaw):
 def start_ctrl(state: FlatState, duration: float) -> tuple[FloatArray, FloatArray]:
     """Control points fixed by the start state: ``q0..q2`` (3 x 3) and ``y0, y1`` (2,)."""
     pos_rhs = np.array([state.p, state.v * duration, state.a * duration**2])
-    q = _START_POS @ pos_rhs
-    y = _START_YAW @ np.array([state.yaw, state.yaw_rate * duration])
+    q = START_POS @ pos_rhs
+    y = START_YAW @ np.array([state.yaw, state.yaw_rate * duration])
     return q, y
 
 
@@ -272,11 +271,19 @@ class Trajectory:
             raise ValueError(f"t0 must be a finite time in s, got {self.t0!r}")
         # One lookup and one batched matmul with _table give every sampled quantity.
         pos, yaw = np.asarray(self.pos_ctrl, float), np.asarray(self.yaw_ctrl, float)
-        object.__setattr__(self, "_table", _table_of(_table_matrix(), pos, yaw, float(self.duration)))
+        object.__setattr__(self, "_table", sample_table(table_matrix(), pos, yaw, float(self.duration)))
 
     @classmethod
-    def _of(cls, pos_ctrl: FloatArray, yaw_ctrl: FloatArray, duration: float, t0: float) -> Trajectory:
-        """A trajectory from arrays known to be valid (no checks)."""
+    def _of(
+        cls,
+        pos_ctrl: FloatArray,
+        yaw_ctrl: FloatArray,
+        duration: float,
+        t0: float,
+        table: FloatArray | None = None,
+    ) -> Trajectory:
+        """A trajectory from arrays known to be valid (no checks; ``table``: its sampling table,
+        when known)."""
         traj = object.__new__(cls)
         for name, value in (
             ("pos_ctrl", pos_ctrl),
@@ -285,7 +292,9 @@ class Trajectory:
             ("t0", t0),
         ):
             object.__setattr__(traj, name, value)
-        object.__setattr__(traj, "_table", _table_of(_table_matrix(), pos_ctrl, yaw_ctrl, duration))
+        if table is None:
+            table = sample_table(table_matrix(), pos_ctrl, yaw_ctrl, duration)
+        object.__setattr__(traj, "_table", table)
         return traj
 
     @functools.cached_property
@@ -314,8 +323,8 @@ class Trajectory:
         p, v, acc = (np.asarray(x, float) for x in (state.p, state.v, state.a))
         # q0..q2 from the state, q3..q7 free (frame f), q8 = q9 = q7 (at rest); y0, y1 from the
         # state, y2..y7 free, y8 = y7.
-        args = (float(state.yaw), float(state.yaw_rate), _START_POS, _START_YAW)
-        pos, yaw, duration = _from_action(a, p, v, acc, *args)
+        args = (float(state.yaw), float(state.yaw_rate), START_POS, START_YAW)
+        pos, yaw, duration = from_action_arrays(a, p, v, acc, *args)
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be a finite time in s, got {t0!r}")
         return Trajectory._of(pos, yaw, duration, float(t0))
@@ -432,57 +441,3 @@ class Plan:
     def state_at(self, t: float) -> FlatState:
         s = self.sample([t])
         return FlatState(s.p[0], s.v[0], s.a[0], float(s.yaw[0]), float(s.yaw_rate[0]))
-
-
-class PlanStack:
-    """Several plans prepared for batched sampling (build once, sample many times).
-
-    ``PlanStack(plans).sample(t)`` with ``t`` of shape ``(n, k)`` equals
-    ``plans[i].raw_samples(t[i])`` for every row, computed with one product for all plans (the
-    environment samples every drone's plan at every step).
-    """
-
-    def __init__(self, plans: list[Plan]) -> None:
-        self.plans = tuple(plans)
-        pieces = [piece for plan in plans for piece in plan.pieces]
-        counts = [len(plan.pieces) for plan in plans]
-        self.first = np.array([0, *itertools.accumulate(counts[:-1])])
-        # Switch times padded with +inf: the piece flown at t is the number of switches <= t.
-        width = max(counts)
-        self.switches = np.array(
-            [[*plan.switch_times, *[np.inf] * (width - len(plan.pieces))] for plan in plans]
-        )
-        self.multi = width > 1
-        self.t0 = np.array([p.t0 for p in pieces])
-        self.duration = np.array([p.duration for p in pieces])
-        # (P, NUM_SEG, power, nu * 4 + column): one batched matmul with the powers of u.
-        self.table = np.array([p._table for p in pieces])
-
-    def matches(self, plans: list[Plan]) -> bool:
-        return len(plans) == len(self.plans) and all(a is b for a, b in zip(plans, self.plans, strict=True))
-
-    def sample(self, t: ArrayLike, orders: int = 4) -> FloatArray:
-        """Raw samples ``(orders, n, k, 4)`` (see :meth:`Trajectory.raw_samples`) at times ``(n, k)``.
-
-        ``orders`` < 4 computes only the first derivative orders (1: positions and yaw only).
-        """
-        t = np.asarray(t, dtype=float)
-        which = self.first[:, None]  # one piece per plan: broadcasts over the times
-        if self.multi:
-            flown = (t[:, :, None] >= self.switches[:, None, 1:]).sum(axis=-1)
-            which = which + flown
-        t0, dur = self.t0[which], self.duration[which]
-        tau = t - t0
-        s = np.minimum(np.maximum(tau, 0.0), dur) * (NUM_SEG / dur)
-        seg = np.minimum(s.astype(np.int64), NUM_SEG - 1)
-        powers = _powers(s - seg)[..., None, :]
-        table = self.table if orders == 4 else self.table[..., : 4 * orders]
-        out = (powers @ table[which, seg])[..., 0, :]  # (n, k, 4 * orders)
-        out = out.reshape(*t.shape, orders, 4).transpose(2, 0, 1, 3)
-        out[1:] *= (tau < dur)[None, :, :, None]
-        return out
-
-
-def sample_plans(plans: list[Plan], t: ArrayLike) -> FloatArray:
-    """Raw samples of several plans in one batch: ``t`` ``(n, k)`` -> ``(4, n, k, 4)``."""
-    return PlanStack(plans).sample(t)

@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from primer_env.core.bspline import basis, clamped_uniform_knots
+from primer_env.core.plan_store import PlanStore, sample_rows
 from primer_env.core.trajectory import (
     ACTION_DIM,
     T_MAX,
@@ -23,7 +24,6 @@ from primer_env.core.trajectory import (
     Trajectory,
     action_from_duration,
     duration_from_action,
-    sample_plans,
     validate_action,
 )
 
@@ -282,7 +282,7 @@ def test_multi_piece_plan_accepts_empty_times():
     assert plan.sample([]).p.shape == (0, 3)
 
 
-def test_sample_plans_equals_per_plan_raw_samples():
+def test_stored_rows_sample_as_per_plan_raw_samples():
     rng = np.random.default_rng(2)
     plans = []
     for n_pieces in (1, 2, 3, 1):
@@ -295,7 +295,9 @@ def test_sample_plans_equals_per_plan_raw_samples():
         plans.append(plan)
     times = rng.uniform(-1.0, 10.0, (len(plans), 64))
     times[:, :3] = [0.0, 1.0, 5.0]
-    batch = sample_plans(plans, times)
+    store = PlanStore()
+    rows = np.array([store.add(p) for p in plans])
+    batch = sample_rows(store.table, store.timing, store.pieces, store.starts, store.count, rows, times, 4)
     assert batch.shape == (4, len(plans), 64, 4)
     for i, plan in enumerate(plans):
         np.testing.assert_allclose(batch[:, i], plan.raw_samples(times[i]), atol=1e-10)
