@@ -21,6 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from primer_env.config import EnvConfig
 from primer_env.core.camera import attitude_from_flat
+from primer_env.core.collision import box_overlaps
 from primer_env.core.comm import MessageBus
 from primer_env.core.cost import CostWeights, fov_rate
 from primer_env.core.deconfliction import (
@@ -32,7 +33,7 @@ from primer_env.core.deconfliction import (
     PlanStatus,
 )
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
-from primer_env.core.perception import Perception, PerceptionConfig
+from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import FlatState, Plan, Trajectory, validate_action
 from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
@@ -102,8 +103,7 @@ class Swarm:
         self.camera = cfg.camera
         self.limits = cfg.limits
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
-        # Constants of the per-step overlap test (a drone never collides with itself).
-        self._not_self = ~np.eye(self.n, dtype=bool)
+        # The per-step overlap test's constant.
         self._reach = np.concatenate(  # (n + m, 3): the centre gap per axis that overlaps
             [np.full((self.n, 3), cfg.drone_size), (cfg.drone_size + self.obstacles.size) / 2.0]
         )
@@ -255,8 +255,7 @@ class Swarm:
             in_view = in_range = np.zeros((k, n, 0), dtype=bool)
             integrand = np.zeros((k, n))
 
-        dd, do = self._overlaps(true_pos, obs_pos)
-        collision = dd.any(axis=(0, 2)) | do.any(axis=(0, 2))
+        pairs, do, collision = self._overlaps(true_pos, obs_pos)
 
         transl, yawv = self.limits.stacked_violations(raw[1:, ..., :3], yaw_rate)
         self.metrics.record(
@@ -270,7 +269,7 @@ class Swarm:
             in_range.any(-1),
             in_view.any(-1),
             integrand,
-            int(dd.sum()) // 2,  # dd is symmetric: each pair once
+            pairs,
             int(do.sum()),
             self._stale_collisions(do, ts),
         )
@@ -311,12 +310,16 @@ class Swarm:
 
     def _overlaps(
         self, true_pos: FloatArray, obs_pos: FloatArray
-    ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
-        """Box overlaps at every substep: drone-drone ``(k, n, n)`` and drone-obstacle ``(k, n, m)``."""
-        # Drones and obstacles as one list of boxes: one test against every other box.
-        others = np.concatenate([true_pos, obs_pos], axis=1)  # (k, n + m, 3)
-        overlap = (np.abs(true_pos[:, :, None] - others[:, None]) < self._reach).all(axis=-1)
-        return overlap[..., : self.n] & self._not_self, overlap[..., self.n :]
+    ) -> tuple[int, NDArray[np.bool_], NDArray[np.bool_]]:
+        """Box overlaps at every substep: the drone pairs in overlap (each pair once, summed over
+        the substeps), the drone-obstacle overlaps ``(k, n, m)``, and which drones overlapped
+        anything."""
+        do = np.zeros((*true_pos.shape[:2], len(self._reach) - self.n), dtype=bool)
+        hit = np.zeros(self.n, dtype=bool)
+        pairs = box_overlaps(
+            np.ascontiguousarray(true_pos), np.ascontiguousarray(obs_pos), self._reach, do, hit
+        )
+        return pairs, do, hit
 
     def _run_events(self, ts: FloatArray) -> None:
         """The step's message deliveries and replanning cycles (:meth:`Deconfliction.run`)."""
@@ -330,8 +333,9 @@ class Swarm:
         for status, count in zip(OUTCOMES, outcomes.tolist(), strict=True):
             for _ in range(count):
                 self.metrics.record_outcome(_OUTCOMES[status])
-        for receiver, payload in shares:
-            self.perception.receive_share(receiver, payload)
+        shares = shares[shares[:, 1] == KIND_SHARE]
+        if len(shares):
+            self.perception.receive_shares(shares[:, 0], shares[:, 2])
 
     def _drift_errors(self, k: int) -> FloatArray:
         """Localization errors (estimate minus truth) at the k substeps: a reflected random walk.
@@ -373,9 +377,7 @@ class Swarm:
         saw = self.perception.t_last.max(axis=1) > self.t - self.cfg.share_period - 1e-9
         for i in np.nonzero(saw)[0]:
             self._track_seq += 1
-            self.bus.broadcast(
-                self.t, int(i), "tracks", self._track_seq, self.perception.share_payload(int(i))
-            )
+            self.bus.send(self.t, int(i), KIND_SHARE, self._track_seq, self.perception.share(int(i)), 0)
 
     def _arrivals(self, ts: FloatArray, true_pos: FloatArray) -> NDArray[np.bool_]:
         tol = self.cfg.goal_tolerance

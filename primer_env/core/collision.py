@@ -190,6 +190,35 @@ def boxes_meet(span, box_t, box, a, b, margin) -> bool:
     return False
 
 
+@njit(cache=True)
+def box_overlaps(drones, obstacles, reach, with_obstacles, hit) -> int:
+    """Overlaps of the drones' boxes ``drones`` ``(k, n, 3)`` (centres) with each other and with
+    the obstacles' ``(k, m, 3)`` at each of ``k`` instants: boxes ``i``, ``j`` overlap when their
+    centres are closer than ``reach[j]`` on every axis (``reach`` ``(n + m, 3)``: the drones', then
+    the obstacles'). Fills ``with_obstacles`` ``(k, n, m)`` and ``hit`` ``(n,)`` (overlapped
+    anything); returns the drone pairs in overlap, each pair once per instant."""
+    k, n = drones.shape[0], drones.shape[1]
+    pairs = 0
+    for t in range(k):
+        for i in range(n):
+            for j in range(n + obstacles.shape[1]):
+                if j == i:
+                    continue
+                other = drones[t, j] if j < n else obstacles[t, j - n]
+                near = True
+                for a in range(3):
+                    if not abs(drones[t, i, a] - other[a]) < reach[j, a]:
+                        near = False
+                        break
+                if near:
+                    hit[i] = True
+                    if j >= n:
+                        with_obstacles[t, i, j - n] = True
+                    elif j > i:
+                        pairs += 1
+    return pairs
+
+
 def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
     """Swept boxes of a trajectory over ``[t0, inf)`` (its hover tail included)."""
     table = PlanTable(pieces)

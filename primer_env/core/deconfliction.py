@@ -106,7 +106,7 @@ class Deconfliction:
         #: among the drones by the number of plans each of them tested in it.
         self.check_seconds = np.zeros(num_drones)
         self.submitted = np.zeros(num_drones, dtype=np.int64)
-        self._scratch_t = self._scratch = self._objects = np.zeros((0, 2))  # sized to the bus in run
+        self._scratch_t = self._scratch = self._objects = np.zeros((0, 3))  # sized to the bus in run
 
     # -- per drone -----------------------------------------------------------------------------
     def status(self, i: int) -> PlanStatus:
@@ -213,7 +213,7 @@ class Deconfliction:
         last_status: NDArray[np.int64] | None = None,
         wait_until: NDArray[np.int64] | None = None,
         backoff_steps: int = 0,
-    ) -> tuple[NDArray[np.int64], list[tuple[int, object]]]:
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Process every event due by each of the times ``ts`` (one simulation step's substeps).
 
         At each time, drone by drone: the messages due are delivered, then the drone's timers run.
@@ -221,8 +221,8 @@ class Deconfliction:
         ``1 + rng.integers(0, backoff_steps + 1)`` steps from ``steps`` (``wait_until``), ``rng``
         being the bus's generator.
 
-        Returns the finished cycles per :data:`OUTCOMES` entry and the Python-object messages
-        delivered, as ``(receiver, payload)`` in arrival order.
+        Returns the finished cycles per :data:`OUTCOMES` entry and the other messages delivered,
+        rows ``(receiver, kind, a)`` in arrival order.
         """
         n, bus, table = self.n, self.bus, self.store
         # Room for every broadcast the call can make: a drone's cycle publishes its candidate and
@@ -231,7 +231,7 @@ class Deconfliction:
         if len(self._scratch) < len(bus.times):
             self._scratch_t = np.zeros((len(bus.times), 2))
             self._scratch = np.zeros((len(bus.times), len(comm.COLUMNS)), dtype=np.int64)
-            self._objects = np.zeros((len(bus.times), 2), dtype=np.int64)
+            self._objects = np.zeros((len(bus.times), 3), dtype=np.int64)
         last_status = np.zeros(n, np.int64) if last_status is None else last_status
         wait_until = np.zeros(n, np.int64) if wait_until is None else wait_until
         outcomes = np.zeros(len(OUTCOMES), dtype=np.int64)
@@ -248,7 +248,7 @@ class Deconfliction:
         tests = self.state[:, TESTS] - tests_before
         if tests.sum():
             self.check_seconds += spent * tests / tests.sum()
-        return outcomes, [(r, bus.payload(a)) for r, a in objects[:count].tolist()]
+        return outcomes, objects[:count].copy()
 
     def abandon(self, i: int, t: float) -> PlanStatus | None:
         """Drop drone ``i``'s plan in flight at ``t`` (a published candidate is reverted, so the
@@ -336,7 +336,7 @@ def _deliver(
     t, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints, b_state, delays,
     rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects, count,
 ) -> int:  # fmt: skip
-    """Deliver every message due by ``t``; returns the Python-object deliveries so far."""
+    """Deliver every message due by ``t``; returns the other kinds' deliveries so far."""
     # Everything due is taken off first: a zero-delay message sent while these are handled arrives
     # with the next delivery, as it would with one drone object per message.
     due = 0
@@ -347,7 +347,7 @@ def _deliver(
         row = scratch[e]
         r = row[comm.RECEIVER]
         if row[comm.KIND] != KIND_TRAJECTORY:
-            objects[count, 0], objects[count, 1] = r, row[comm.A]
+            objects[count, 0], objects[count, 1], objects[count, 2] = r, row[comm.KIND], row[comm.A]
             count += 1
             continue
         s = row[comm.SENDER]
@@ -413,7 +413,7 @@ def _run(
     b_times, b_ints, b_state, delays, rng, steps, last_status, wait_until, backoff_steps,
     scratch_t, scratch, outcomes, objects,
 ) -> int:  # fmt: skip
-    """The events of one step (see :meth:`Deconfliction.run`); returns the object deliveries."""
+    """The events of one step (see :meth:`Deconfliction.run`); returns the other deliveries."""
     count = 0
     t_next = _next_event(times, state, b_times, b_state)
     for tk in ts:

@@ -20,9 +20,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from primer_env.core.obstacles import TrefoilObstacles
+
+#: The message-bus kind of a track share (column ``a``: its :meth:`Perception.share` row).
+KIND_SHARE = 2
 
 FloatArray = NDArray[np.float64]
 PERCEPTION_MODES = ("tracking", "oracle")
@@ -118,6 +122,9 @@ class Perception:
         self._dirty = np.zeros((nd, no), dtype=bool)
         self.shared_coeffs = np.zeros((nd, no, 3, 3))
         self.shared_t_last = np.full((nd, no), -np.inf)
+        self.share_coeffs = np.zeros((max(8, nd), no, 3, 3))  # shares sent (rows), see share()
+        self.share_t = np.full((max(8, nd), no), -np.inf)
+        self._shares = 0
 
     @property
     def oracle(self) -> bool:
@@ -179,17 +186,24 @@ class Perception:
             self.coeffs[drone, obstacle].copy(), float(self.t_last[drone, obstacle]), self.cfg.extrapolate
         )
 
-    def share_payload(self, drone: int) -> dict[int, TrackFit]:
-        """The drone's own fits, to broadcast to its teammates."""
-        return {int(o): self.own_fit(drone, int(o)) for o in np.nonzero(np.isfinite(self.t_last[drone]))[0]}
+    def share(self, drone: int) -> int:
+        """Keep the drone's own fits as a share to broadcast; returns its row, which
+        :meth:`receive_shares` takes (``share_coeffs[row]``, ``share_t[row]``: ``-inf`` for an
+        obstacle it never detected)."""
+        self._refit()
+        row = self._shares
+        if row == len(self.share_t):
+            self.share_coeffs = np.concatenate([self.share_coeffs, np.zeros_like(self.share_coeffs)])
+            self.share_t = np.concatenate([self.share_t, np.full_like(self.share_t, -np.inf)])
+        self.share_coeffs[row], self.share_t[row] = self.coeffs[drone], self.t_last[drone]
+        self._shares += 1
+        return row
 
-    def receive_share(self, drone: int, payload: dict[int, TrackFit]) -> None:
-        """Keep each shared fit that rests on a newer detection than the one held."""
-        for o, fit in payload.items():
-            if fit.t_last > self.shared_t_last[drone, o]:
-                self.shared_coeffs[drone, o] = 0.0
-                self.shared_coeffs[drone, o, : len(fit.coeffs)] = fit.coeffs
-                self.shared_t_last[drone, o] = fit.t_last
+    def receive_shares(self, drones: ArrayLike, rows: ArrayLike) -> None:
+        """Shares ``rows`` arriving at ``drones``, in arrival order: each fit that rests on a newer
+        detection than the one the drone holds replaces it."""
+        drones, rows = np.asarray(drones, np.int64), np.asarray(rows, np.int64)
+        _receive(drones, rows, self.share_coeffs, self.share_t, self.shared_coeffs, self.shared_t_last)
 
     def age(self, t_now: float) -> FloatArray:
         """``(nd, no)``: seconds from the detection each drone's prediction of each obstacle rests
@@ -256,3 +270,13 @@ class Perception:
         known, pos = self.predict_all(t_now, all_times, offsets)
         ids = np.nonzero(known[drone])[0]
         return ids, pos[drone, ids]
+
+
+@njit(cache=True)
+def _receive(drones, rows, share_coeffs, share_t, shared_coeffs, shared_t_last) -> None:
+    for e in range(len(drones)):
+        d, row = drones[e], rows[e]
+        for o in range(share_t.shape[1]):
+            if share_t[row, o] > shared_t_last[d, o]:
+                shared_coeffs[d, o] = share_coeffs[row, o]
+                shared_t_last[d, o] = share_t[row, o]
