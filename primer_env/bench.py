@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 #: The stages of a step, each the functions whose own time (less that of any other stage they
 #: call) it counts, as (module, owner, attribute); the rest of ``env.step`` is "env API".
 STAGES: dict[str, tuple[tuple[str, str | None, str], ...]] = {
-    "planning cycle": (("primer_env.simulation", "Swarm", "submit"),
+    "planning cycle": (("primer_env.simulation", "Swarm", "submit_all"),
                        ("primer_env.simulation", "Swarm", "fail"),
                        ("primer_env.simulation", "Swarm", "_run_events")),
     "perception": (("primer_env.core.camera", "Camera", "view"),

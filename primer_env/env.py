@@ -191,10 +191,9 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
                     f"latency_mode='measured' needs set_compute_time(agent, seconds) before step() "
                     f"for every decision-due drone that acts; missing for {untimed}"
                 )
-        for agent, action in acting.items():
-            reported = self._pending_times.get(agent)
-            latency = reported if cfg.latency_mode == "measured" else cfg.compute_latency
-            swarm.submit(self._index[agent], action, latency, reported)
+        reported = [self._pending_times.get(agent) for agent in acting]
+        latency = reported if cfg.latency_mode == "measured" else [cfg.compute_latency] * len(acting)
+        swarm.submit_all([self._index[a] for a in acting], list(acting.values()), latency, reported)
         if cfg.latency_mode == "measured":
             for agent, seconds in self._pending_times.items():
                 if agent not in checked:  # a reported attempt without a trajectory: a failed plan

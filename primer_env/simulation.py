@@ -35,7 +35,7 @@ from primer_env.core.deconfliction import (
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
-from primer_env.core.trajectory import FlatState, Plan, Trajectory, validate_action
+from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_action
 from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
 from primer_env.scenarios import Scenario
 
@@ -191,18 +191,34 @@ class Swarm:
     def submit(self, i: int, action: ArrayLike, latency: float, compute_time: float | None) -> bool:
         """Hand drone ``i``'s new trajectory to its deconflictor; ``False`` if it was not due (or
         already submitted one in this step)."""
-        if not self.due[i] or self.decon.busy(i):
-            return False
-        at_a, _, t_a = self._ctx_arrays
-        self.decon.submit_action(
-            i, validate_action(action), at_a[:, i], float(t_a[i]), self.t + latency, self.t
-        )
-        self.last_latency[i] = latency
-        self.last_status[i] = int(PlanStatus.COMPUTING)
-        if compute_time is not None:
-            self.last_compute_time[i] = compute_time
-            self.metrics.record_compute_time(compute_time)
-        return True
+        return bool(self.submit_all([i], [action], [latency], [compute_time])[0])
+
+    def submit_all(
+        self,
+        drones: list[int],
+        actions: list[ArrayLike],
+        latencies: list[float],
+        compute_times: list[float | None],
+    ) -> NDArray[np.bool_]:
+        """:meth:`submit` for several drones at once (distinct, in this order); returns which were
+        taken."""
+        if len(set(drones)) != len(drones):
+            raise ValueError(f"drones must be distinct, got {list(drones)}")
+        taken = np.array([bool(self.due[i]) and not self.decon.busy(i) for i in drones], dtype=bool)
+        if taken.any():
+            at_a, _, t_a = self._ctx_arrays
+            idx = np.asarray(drones, dtype=np.int64)[taken]
+            acts = np.array([validate_action(a) for a, ok in zip(actions, taken, strict=True) if ok])
+            lat = np.asarray(latencies, float)[taken]
+            states = np.ascontiguousarray(at_a[:, idx].transpose(1, 0, 2))
+            self.decon.submit_actions(idx, acts, states, np.ascontiguousarray(t_a[idx]), self.t + lat, self.t)
+            self.last_latency[idx] = lat
+            self.last_status[idx] = int(PlanStatus.COMPUTING)
+        for i, ok, compute_time in zip(drones, taken, compute_times, strict=True):
+            if ok and compute_time is not None:
+                self.last_compute_time[i] = compute_time
+                self.metrics.record_compute_time(compute_time)
+        return taken
 
     def fail(self, i: int, compute_time: float) -> bool:
         """Drone ``i``'s planner worked ``compute_time`` s and found no trajectory.
@@ -416,27 +432,27 @@ class Swarm:
         at_a, due, t_a = self._ctx_arrays
         p, yaw = at_a[0, :, :3], at_a[0, :, 3]
 
-        # Entries of the obstacles, then of the other drones: fitted and encoded in one batch.
-        samples = np.zeros((n, m + n, len(FIT_TIMES), 3))
+        # Entries of the obstacles, then of the other drones, as fitted control points.
+        ctrl = np.zeros((n, m + n, NUM_POS_CTRL, 3))
         valid = np.zeros((n, m + n), dtype=bool)
-        valid[:, :m], samples[:, :m] = self.perception.predict_all(
+        valid[:, :m], predicted = self.perception.predict_all(
             self.t, t_a[:, None] + FIT_TIMES, self.loc_error
         )
+        ctrl[:, :m] = fit_ctrl(predicted)
         # The others' committed plans as each drone holds them, at its own A. Drones mostly share
-        # A and hold the same plans: each (plan, A) pair is sampled once.
+        # A and hold the same plans: each (plan, A) pair is sampled and fitted once.
         ii, jj = np.nonzero(self.decon.held[:, :, HELD_SEQ] >= 0)
         if len(ii):
             rows = self.decon.held[ii, jj, HELD_COMMITTED]
             _, a_code = np.unique(t_a, return_inverse=True)  # the few distinct A times
             _, first, which = np.unique(rows * n + a_code[ii], return_index=True, return_inverse=True)
             times = t_a[ii[first]][:, None] + FIT_TIMES
-            pos = self._sample(rows[first], times, orders=1)[0, :, :, :3]
-            samples[ii, m + jj] = pos[which]
+            ctrl[ii, m + jj] = fit_ctrl(self._sample(rows[first], times, orders=1)[0, :, :, :3])[which]
             valid[ii, m + jj] = True
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(
-            fit_ctrl(samples), valid, self._observed_sizes(valid[:, :m]), p, rot, groups
+            ctrl, valid, self._observed_sizes(valid[:, :m]), p, rot, groups
         )
         own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due, rot)
         return {

@@ -150,9 +150,10 @@ def write_row(bezier, ctrl, times, row, first, bounds, span, box_t, box) -> int:
                     box[b, k] = box[b, k + 3] = ctrl[p, last, k]
                     continue
                 lo, hi = np.inf, -np.inf
+                seg = part * NUM_SEG // parts  # a part of segment seg depends on points seg .. seg + 3
                 for a in range(bezier.shape[1]):
                     v = 0.0
-                    for i in range(bezier.shape[2]):
+                    for i in range(seg, seg + POS_DEGREE + 1):
                         v += bezier[part, a, i] * ctrl[p, i, k]
                     lo, hi = min(lo, v), max(hi, v)
                 box[b, k], box[b, k + 3] = lo, hi

@@ -43,7 +43,7 @@ from numpy.typing import ArrayLike, NDArray
 from primer_env.core import comm
 from primer_env.core.collision import bounds_meet, boxes_meet
 from primer_env.core.comm import MessageBus
-from primer_env.core.plan_store import PlanStore, submit_rows
+from primer_env.core.plan_store import PlanStore, submit_many
 from primer_env.core.trajectory import START_POS, START_YAW, Plan, Trajectory, table_matrix
 
 #: Tolerance (s) of the event-time tests. Event times are sums of floats (decision time + latency,
@@ -156,22 +156,30 @@ class Deconfliction:
         candidate = self.committed(i).then(traj, t_a, t_decision)
         self._computing(i, self.store.add(candidate), self.store.add(traj), t_a, t_avail)
 
-    def submit_action(
-        self, i: int, action: FloatArray, state: FloatArray, t_a: float, t_avail: float, t_decision: float
-    ) -> None:
-        """:meth:`submit` of the trajectory of a valid ``action`` from drone ``i``'s state at A
-        (``state``: its raw samples ``(4, 4)`` there), built in the store without Python objects."""
-        self._check_idle(i)
+    def submit_actions(
+        self, drones: NDArray[np.int64], actions: FloatArray, states: FloatArray, t_a: FloatArray,
+        t_avail: FloatArray, t_decision: float,
+    ) -> None:  # fmt: skip
+        """:meth:`submit` for several drones at once, from valid ``actions`` ``(k, 22)`` and each
+        drone's state at A (``states``: the raw samples ``(k, 4, 4)`` there); the trajectories and
+        candidates are built in the store by one compiled call, without Python objects."""
+        for i in drones.tolist():
+            self._check_idle(i)
         store = self.store
-        if store.used[1] + 2 > len(store.count):
+        if store.used[1] + 2 * len(drones) > len(store.count):
             self._compact()
-        store.reserve(1, 2)
-        cand, check = submit_rows(
-            action, state, t_a, t_decision, int(self.state[i, COMMITTED]), store.bezier, table_matrix(),
-            START_POS, START_YAW, store.table, store.ctrl, store.yaw, store.timing, store.pieces,
-            store.starts, store.count, store.used, store.bounds, store.span, store.box_t, store.box,
+        store.reserve(len(drones), 2 * len(drones))
+        rows = np.empty((len(drones), 2), dtype=np.int64)
+        submit_many(
+            actions, states, t_a, t_decision, self.state[drones, COMMITTED], rows, store.bezier,
+            table_matrix(), START_POS, START_YAW, store.table, store.ctrl, store.yaw, store.timing,
+            store.pieces, store.starts, store.count, store.used, store.bounds, store.span, store.box_t,
+            store.box,
         )  # fmt: skip
-        self._computing(i, cand, check, t_a, t_avail)
+        self.state[drones, CANDIDATE], self.state[drones, CHECK] = rows[:, 0], rows[:, 1]
+        self.times[drones, T_AVAIL], self.times[drones, T_A] = t_avail, t_a
+        self.state[drones, STATUS] = PlanStatus.COMPUTING
+        self.submitted[drones] += 1
 
     def _check_idle(self, i: int) -> None:
         if self.busy(i):
@@ -184,7 +192,9 @@ class Deconfliction:
         self.submitted[i] += 1
 
     def _compact(self) -> None:
-        """Drop the store's rows that nothing refers to any more, when that frees half of it."""
+        """Drop the store's rows that nothing refers to any more, when at most a quarter of it is
+        alive (else the store grows): compaction then comes after at least three times as many new
+        rows as it kept, so its cost per row stays bounded."""
         bus = self.bus
         pending = bus.ints[: bus.state[comm.SIZE]]
         pending = pending[pending[:, comm.KIND] == KIND_TRAJECTORY][:, [comm.A, comm.B]]
@@ -193,8 +203,8 @@ class Deconfliction:
             self.held[:, :, [HELD_COMMITTED, HELD_CANDIDATE]].ravel(),
             pending.ravel(),
         ])  # fmt: skip
-        if len(np.unique(live[live >= 0])) > len(self.store.count) // 2:
-            return  # mostly alive: let the store grow instead
+        if len(np.unique(live[live >= 0])) > len(self.store.count) // 4:
+            return
         row_map = np.append(self.store.compact(live), -1)  # index -1 (no row) stays -1
         for arr, cols in (
             (self.state, [COMMITTED, CANDIDATE, CHECK]),

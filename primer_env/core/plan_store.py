@@ -211,6 +211,20 @@ def submit_rows(
 
 
 @njit(cache=True)
+def submit_many(
+    actions, states, t_a, t_decision, committed, out, bezier, table_mat, start_pos, start_yaw,
+    table, ctrl, yaw, timing, pieces, starts, count, used, bounds, span, box_t, box,
+) -> None:  # fmt: skip
+    """:func:`submit_rows` for each of several drones (row ``k`` of each argument); ``out[k]``
+    receives drone ``k``'s ``(candidate row, check row)``."""
+    for k in range(len(actions)):
+        out[k, 0], out[k, 1] = submit_rows(
+            actions[k], states[k], t_a[k], t_decision, committed[k], bezier, table_mat, start_pos,
+            start_yaw, table, ctrl, yaw, timing, pieces, starts, count, used, bounds, span, box_t, box,
+        )  # fmt: skip
+
+
+@njit(cache=True)
 def sample_rows(table, timing, pieces, starts, count, rows, t, orders) -> np.ndarray:
     """Raw samples ``(orders, n, k, 4)`` of rows ``rows`` ``(n,)`` at times ``t`` ``(n, k)``
     (see :meth:`~primer_env.core.trajectory.Trajectory.raw_samples`), each from the piece flown

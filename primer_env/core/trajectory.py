@@ -153,7 +153,11 @@ START_YAW = start_inverse(YAW_DEGREE, 1)
 @njit(cache=True)
 def sample_table(matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
     """``(NUM_SEG, 4, 16)``: ``table[seg, k, nu * 4 + c]`` multiplies ``u**k`` in the ``nu``-th
-    time derivative of column ``c`` (x, y, z, yaw) inside segment ``seg``."""
+    time derivative of column ``c`` (x, y, z, yaw) inside segment ``seg``.
+
+    Segment ``seg`` of a clamped spline depends on control points ``seg .. seg + degree`` only:
+    the sums skip the rest of ``matrix``'s row, whose entries are zero (the same result).
+    """
     out = np.empty((NUM_SEG, 4, 16))
     inv = 1.0 / (duration / NUM_SEG)  # the chain rule from local time u to time t, per order
     scale = (1.0, inv, inv * inv, inv * inv * inv)
@@ -165,10 +169,10 @@ def sample_table(matrix, pos_ctrl, yaw_ctrl, duration) -> np.ndarray:
                 for c in range(4):
                     v = 0.0
                     if c < 3:
-                        for i in range(npos):
+                        for i in range(seg, seg + POS_DEGREE + 1):
                             v += matrix[row, i] * pos_ctrl[i, c]
                     else:
-                        for i in range(yaw_ctrl.shape[0]):
+                        for i in range(seg, seg + YAW_DEGREE + 1):
                             v += matrix[row, npos + i] * yaw_ctrl[i]
                     out[seg, k, nu * 4 + c] = v * scale[nu]
     return out
