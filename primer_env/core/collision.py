@@ -176,18 +176,28 @@ def bounds_meet(bounds, a, b, margin) -> bool:
 @njit(cache=True)
 def boxes_meet(span, box_t, box, a, b, margin) -> bool:
     """Whether a swept box of row ``a`` and one of row ``b`` meet in time and, inflated by
-    ``margin`` per axis, in space."""
+    ``margin`` per axis, in space.
+
+    A row's boxes come in time order (both ends non-decreasing: the parts of consecutive windows),
+    so a sweep visits only the pairs that meet in time.
+    """
+    j0, b_end = span[b, 0], span[b, 0] + span[b, 1]
     for i in range(span[a, 0], span[a, 0] + span[a, 1]):
-        for j in range(span[b, 0], span[b, 0] + span[b, 1]):
-            if not (box_t[i, 0] <= box_t[j, 1] and box_t[j, 0] <= box_t[i, 1]):
-                continue
-            hit = True
-            for k in range(3):
-                if not (box[i, k] - margin[k] <= box[j, k + 3] and box[j, k] <= box[i, k + 3] + margin[k]):
-                    hit = False
-                    break
-            if hit:
-                return True
+        while j0 < b_end and box_t[j0, 1] < box_t[i, 0]:  # ends before box i starts, as all later i
+            j0 += 1
+        j = j0
+        while j < b_end and box_t[j, 0] <= box_t[i, 1]:
+            if box_t[i, 0] <= box_t[j, 1]:
+                hit = True
+                for k in range(3):
+                    if not (
+                        box[i, k] - margin[k] <= box[j, k + 3] and box[j, k] <= box[i, k + 3] + margin[k]
+                    ):
+                        hit = False
+                        break
+                if hit:
+                    return True
+            j += 1
     return False
 
 

@@ -4,11 +4,12 @@ Each receiver gets its own independently drawn delay, so messages from one sende
 drones at different times and messages can overtake each other; receivers order what they keep by
 the sender's sequence numbers. Deliveries come out in arrival order, ties in send order.
 
-The pending deliveries are a binary heap in arrays, one entry per receiver, keyed by (arrival,
-send counter), with the message in integer columns (:data:`COLUMNS`), so that compiled code (the
-swarm's deconfliction, :mod:`primer_env.core.deconfliction`) can send and deliver without Python
-objects. :class:`MessageBus` is the Python face of it; messages of Python objects keep their
-payload in a table, the entry naming its row.
+The pending deliveries are rows of arrays in send order, one per receiver (arrival and send times,
+and the message in integer columns, :data:`COLUMNS`), with the earliest arrival kept, so that
+compiled code (the swarm's deconfliction, :mod:`primer_env.core.deconfliction`) can send and
+deliver without Python objects; a delivery takes every due row in one pass. :class:`MessageBus`
+is the Python face of it; messages of Python objects keep their payload in a table, the entry
+naming its row.
 """
 
 from __future__ import annotations
@@ -41,21 +42,6 @@ class Message(NamedTuple):
 
 
 @njit(cache=True)
-def _before(times: np.ndarray, ints: np.ndarray, i: int, j: int) -> bool:
-    if times[i, 0] != times[j, 0]:
-        return times[i, 0] < times[j, 0]
-    return ints[i, COUNTER] < ints[j, COUNTER]
-
-
-@njit(cache=True)
-def _swap(times: np.ndarray, ints: np.ndarray, i: int, j: int) -> None:
-    for c in range(times.shape[1]):
-        times[i, c], times[j, c] = times[j, c], times[i, c]
-    for c in range(ints.shape[1]):
-        ints[i, c], ints[j, c] = ints[j, c], ints[i, c]
-
-
-@njit(cache=True)
 def _next_delay(state: np.ndarray, delays: np.ndarray, delta_max: float, rng: np.random.Generator) -> float:
     if state[USED] == len(delays):
         if delta_max > 0.0:
@@ -72,6 +58,7 @@ def send(
     times: np.ndarray,
     ints: np.ndarray,
     state: np.ndarray,
+    earliest: np.ndarray,
     delays: np.ndarray,
     delta_max: float,
     rng: np.random.Generator,
@@ -96,43 +83,40 @@ def send(
         ints[i, SEQ] = seq
         ints[i, A] = a
         ints[i, B] = b
+        earliest[0] = min(earliest[0], times[i, 0])
         state[SENT] += 1
         state[SIZE] += 1
-        while i > 0:  # sift up
-            parent = (i - 1) // 2
-            if not _before(times, ints, i, parent):
-                break
-            _swap(times, ints, i, parent)
-            i = parent
 
 
 @njit(cache=True)
-def next_arrival(times: np.ndarray, state: np.ndarray) -> float:
-    return times[0, 0] if state[SIZE] else np.inf
-
-
-@njit(cache=True)
-def pop(times: np.ndarray, ints: np.ndarray, state: np.ndarray, out_t: np.ndarray, out: np.ndarray) -> None:
-    """Take the earliest entry off the heap into ``out_t`` (arrival, sent) and ``out`` (columns)."""
-    out_t[:] = times[0]
-    out[:] = ints[0]
-    last = state[SIZE] - 1
-    state[SIZE] = last
-    if last == 0:
-        return
-    times[0] = times[last]
-    ints[0] = ints[last]
-    i = 0
-    while True:  # sift down
-        left, right, best = 2 * i + 1, 2 * i + 2, i
-        if left < last and _before(times, ints, left, best):
-            best = left
-        if right < last and _before(times, ints, right, best):
-            best = right
-        if best == i:
-            return
-        _swap(times, ints, i, best)
-        i = best
+def pop_due(
+    times: np.ndarray, ints: np.ndarray, state: np.ndarray, earliest: np.ndarray, t: float,
+    out_t: np.ndarray, out: np.ndarray,
+) -> int:  # fmt: skip
+    """Take every entry due by ``t`` off the bus into ``out_t`` (arrival, sent) and ``out``
+    (columns), in arrival order, ties in send order; returns how many."""
+    if earliest[0] > t:
+        return 0
+    # One pass: the due entries out, the rest moved down in order (the pending entries stay in
+    # send order, so a stable sort by arrival gives the ties in send order).
+    due, kept, nxt = 0, 0, np.inf
+    for i in range(state[SIZE]):
+        if times[i, 0] <= t:
+            out_t[due] = times[i]
+            out[due] = ints[i]
+            due += 1
+        else:
+            if kept != i:
+                times[kept] = times[i]
+                ints[kept] = ints[i]
+            nxt = min(nxt, times[kept, 0])
+            kept += 1
+    state[SIZE] = kept
+    earliest[0] = nxt
+    order = np.argsort(out_t[:due, 0], kind="mergesort")
+    sorted_t, sorted_ints = out_t[:due][order], out[:due][order]
+    out_t[:due], out[:due] = sorted_t, sorted_ints
+    return due
 
 
 class MessageBus:
@@ -156,6 +140,7 @@ class MessageBus:
         self.ints = np.zeros((64, len(COLUMNS)), dtype=np.int64)
         self.state = np.array([0, 0, DELAY_BLOCK, num_nodes], dtype=np.int64)  # SIZE, SENT, USED, NODES
         self.delays = np.zeros(DELAY_BLOCK)
+        self.earliest = np.full(1, np.inf)  # the earliest pending arrival
         self._payloads: list[tuple[str, Any] | None] = []
         self._t = np.zeros(2)
         self._row = np.zeros(len(COLUMNS), dtype=np.int64)
@@ -175,6 +160,7 @@ class MessageBus:
             self.times,
             self.ints,
             self.state,
+            self.earliest,
             self.delays,
             self.delta_max,
             self.rng,
@@ -202,14 +188,17 @@ class MessageBus:
 
     def pop_due(self, t: float) -> list[tuple[int, Message]]:
         """Every ``(receiver, message)`` whose arrival time is ``<= t``, in arrival order."""
-        out = []
-        while self.state[SIZE] and self.times[0, 0] <= t:
-            pop(self.times, self.ints, self.state, self._t, self._row)
-            out.append((int(self._row[RECEIVER]), self.message(self._t[1], self._row)))
-        return out
+        out_t, out = np.zeros((len(self), 2)), np.zeros((len(self), len(COLUMNS)), dtype=np.int64)
+        due = pop_due(
+            self.times, self.ints, self.state, self.earliest, min(t, np.finfo(float).max), out_t, out
+        )
+        return [
+            (int(row[RECEIVER]), self.message(sent, row))
+            for sent, row in zip(out_t[:due, 1], out[:due], strict=True)
+        ]
 
     def next_arrival(self) -> float:
-        return float(self.times[0, 0]) if self.state[SIZE] else np.inf
+        return float(self.earliest[0])
 
     def __len__(self) -> int:
         return int(self.state[SIZE])

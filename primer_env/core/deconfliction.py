@@ -145,8 +145,8 @@ class Deconfliction:
                 t, i, KIND_TRAJECTORY, int(self.state[i, SEQ]), int(self.state[i, COMMITTED]), _NONE
             )
         bus = self.bus
-        row_t, row = np.zeros((1, 2)), np.zeros((1, len(comm.COLUMNS)), np.int64)
-        _deliver_all(self.held, bus.times, bus.ints, bus.state, row_t, row)
+        out_t, out = np.zeros((len(bus), 2)), np.zeros((len(bus), len(comm.COLUMNS)), np.int64)
+        _deliver_all(self.held, bus.times, bus.ints, bus.state, bus.earliest, out_t, out)
 
     def submit(self, i: int, traj: Trajectory, t_a: float, t_avail: float, t_decision: float) -> None:
         """A new trajectory of drone ``i`` from A (time ``t_a``), decided at ``t_decision``,
@@ -251,7 +251,7 @@ class Deconfliction:
         count = _run(
             ts, self.times, self.state, self.held, self.margin,
             self.delta_max, self.enabled, table.bounds, table.span, table.box_t, table.box,
-            bus.times, bus.ints, bus.state, bus.delays, bus.rng,
+            bus.times, bus.ints, bus.state, bus.earliest, bus.delays, bus.rng,
             steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects,
         )  # fmt: skip
         spent = time.perf_counter() - started
@@ -270,7 +270,17 @@ class Deconfliction:
         self.bus.reserve(1)
         bus = self.bus
         _abandon(
-            i, t, self.times, self.state, bus.times, bus.ints, bus.state, bus.delays, self.delta_max, bus.rng
+            i,
+            t,
+            self.times,
+            self.state,
+            bus.times,
+            bus.ints,
+            bus.state,
+            bus.earliest,
+            bus.delays,
+            self.delta_max,
+            bus.rng,
         )
         return PlanStatus.ABANDONED
 
@@ -303,23 +313,25 @@ def _finish(times, state, i, status) -> int:
 
 
 @njit(cache=True)
-def _broadcast(times, state, i, t, candidate, b_times, b_ints, b_state, delays, delta_max, rng) -> None:
+def _broadcast(
+    times, state, i, t, candidate, b_times, b_ints, b_state, b_next, delays, delta_max, rng
+) -> None:
     state[i, SEQ] += 1
-    comm.send(b_times, b_ints, b_state, delays, delta_max, rng, t, i, KIND_TRAJECTORY, state[i, SEQ],
+    comm.send(b_times, b_ints, b_state, b_next, delays, delta_max, rng, t, i, KIND_TRAJECTORY, state[i, SEQ],
               state[i, COMMITTED], candidate)  # fmt: skip
 
 
 @njit(cache=True)
-def _abandon(i, t, times, state, b_times, b_ints, b_state, delays, delta_max, rng) -> None:
+def _abandon(i, t, times, state, b_times, b_ints, b_state, b_next, delays, delta_max, rng) -> None:
     published = state[i, STATUS] == PlanStatus.DELAY_CHECK
     _finish(times, state, i, PlanStatus.ABANDONED)
     if published:
-        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
 
 
 @njit(cache=True)
-def _next_event(times, state, b_times, b_state) -> float:
-    t_next = comm.next_arrival(b_times, b_state)
+def _next_event(times, state, b_next) -> float:
+    t_next = b_next[0]
     for i in range(len(state)):
         if state[i, STATUS] == PlanStatus.COMPUTING:
             t_next = min(t_next, times[i, T_AVAIL])
@@ -343,16 +355,13 @@ def _set_status(i, status, steps, last_status, wait_until, backoff_steps, outcom
 
 @njit(cache=True)
 def _deliver(
-    t, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints, b_state, delays,
-    rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects, count,
+    t, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints, b_state, b_next,
+    delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects, count,
 ) -> int:  # fmt: skip
     """Deliver every message due by ``t``; returns the other kinds' deliveries so far."""
     # Everything due is taken off first: a zero-delay message sent while these are handled arrives
     # with the next delivery, as it would with one drone object per message.
-    due = 0
-    while b_state[comm.SIZE] and b_times[0, 0] <= t + EVENT_TOL:
-        comm.pop(b_times, b_ints, b_state, scratch_t[due], scratch[due])
-        due += 1
+    due = comm.pop_due(b_times, b_ints, b_state, b_next, t + EVENT_TOL, scratch_t, scratch)
     for e in range(due):
         row = scratch[e]
         r = row[comm.RECEIVER]
@@ -369,7 +378,7 @@ def _deliver(
             state, margin, bounds, span, box_t, box, r, row[comm.A], row[comm.B]
         ):
             _finish(times, state, r, PlanStatus.CONFLICT)
-            _broadcast(times, state, r, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+            _broadcast(times, state, r, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
             _set_status(r, PlanStatus.CONFLICT, steps, last_status, wait_until, backoff_steps, outcomes, rng)
     return count
 
@@ -377,7 +386,7 @@ def _deliver(
 @njit(cache=True)
 def _advance(
     i, t, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
-    b_times, b_ints, b_state, delays, rng,
+    b_times, b_ints, b_state, b_next, delays, rng,
 ) -> int:  # fmt: skip
     """Run drone ``i``'s timers at ``t``; the status its cycle finished with, or ``-1``."""
     if state[i, STATUS] == PlanStatus.COMPUTING and t >= times[i, T_AVAIL] - EVENT_TOL:
@@ -386,7 +395,7 @@ def _advance(
         if not enabled:
             state[i, COMMITTED] = state[i, CANDIDATE]
             _finish(times, state, i, PlanStatus.COMMITTED)
-            _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+            _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
             return PlanStatus.COMMITTED
         # The check: the new part against every plan the drone holds.
         for s in range(len(state)):
@@ -404,7 +413,9 @@ def _advance(
                 return _finish(times, state, i, PlanStatus.CONFLICT)
         state[i, STATUS] = PlanStatus.DELAY_CHECK
         times[i, T_COMMIT] = t + delta_max
-        _broadcast(times, state, i, t, state[i, CANDIDATE], b_times, b_ints, b_state, delays, delta_max, rng)
+        _broadcast(
+            times, state, i, t, state[i, CANDIDATE], b_times, b_ints, b_state, b_next, delays, delta_max, rng
+        )
     if state[i, STATUS] == PlanStatus.DELAY_CHECK and t >= times[i, T_COMMIT] - EVENT_TOL:
         if t > times[i, T_A] + EVENT_TOL:
             status = PlanStatus.LATE  # reverted: the others are told below
@@ -412,7 +423,7 @@ def _advance(
             state[i, COMMITTED] = state[i, CANDIDATE]
             status = PlanStatus.COMMITTED
         _finish(times, state, i, status)
-        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, delays, delta_max, rng)
+        _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
         return status
     return _NONE
 
@@ -420,12 +431,12 @@ def _advance(
 @njit(cache=True)
 def _run(
     ts, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
-    b_times, b_ints, b_state, delays, rng, steps, last_status, wait_until, backoff_steps,
+    b_times, b_ints, b_state, b_next, delays, rng, steps, last_status, wait_until, backoff_steps,
     scratch_t, scratch, outcomes, objects,
 ) -> int:  # fmt: skip
     """The events of one step (see :meth:`Deconfliction.run`); returns the other deliveries."""
     count = 0
-    t_next = _next_event(times, state, b_times, b_state)
+    t_next = _next_event(times, state, b_next)
     for tk in ts:
         due = tk + EVENT_TOL
         if t_next > due:
@@ -433,11 +444,11 @@ def _run(
         # Drone by drone, delivering in between: a zero-delay message sent by one drone is seen
         # by the next one within the same simulation step.
         for i in range(len(state)):
-            if comm.next_arrival(b_times, b_state) <= due:
+            if b_next[0] <= due:
                 count = _deliver(
                     tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
-                    b_state, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch,
-                    outcomes, objects, count,
+                    b_state, b_next, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t,
+                    scratch, outcomes, objects, count,
                 )  # fmt: skip
             status = state[i, STATUS]
             if status == PlanStatus.COMPUTING:
@@ -449,26 +460,26 @@ def _run(
             if event <= due:
                 result = _advance(
                     i, tk, times, state, held, margin, delta_max, enabled, bounds, span, box_t, box,
-                    b_times, b_ints, b_state, delays, rng,
+                    b_times, b_ints, b_state, b_next, delays, rng,
                 )  # fmt: skip
                 if result != _NONE:
                     _set_status(i, result, steps, last_status, wait_until, backoff_steps, outcomes, rng)
-        if comm.next_arrival(b_times, b_state) <= due:
+        if b_next[0] <= due:
             count = _deliver(
                 tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
-                b_state, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch,
-                outcomes, objects, count,
+                b_state, b_next, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t,
+                scratch, outcomes, objects, count,
             )  # fmt: skip
-        t_next = _next_event(times, state, b_times, b_state)
+        t_next = _next_event(times, state, b_next)
     return count
 
 
 @njit(cache=True)
-def _deliver_all(held, b_times, b_ints, b_state, scratch_t, scratch) -> None:
+def _deliver_all(held, b_times, b_ints, b_state, b_next, scratch_t, scratch) -> None:
     """Store every pending trajectory message (the start announcements)."""
-    while b_state[comm.SIZE]:
-        comm.pop(b_times, b_ints, b_state, scratch_t[0], scratch[0])
-        row = scratch[0]
+    due = comm.pop_due(b_times, b_ints, b_state, b_next, np.inf, scratch_t, scratch)
+    for e in range(due):
+        row = scratch[e]
         r, s = row[comm.RECEIVER], row[comm.SENDER]
         if row[comm.KIND] == KIND_TRAJECTORY and held[r, s, HELD_SEQ] < row[comm.SEQ]:
             held[r, s, HELD_SEQ] = row[comm.SEQ]

@@ -130,27 +130,40 @@ class PlanStore:
         live = np.unique(live[live >= 0])
         row_map = np.full(int(self.used[1]), -1, dtype=np.int64)
         row_map[live] = np.arange(len(live))
-        # Pieces and boxes are renumbered in their old order, so every move goes down.
-        kept = [self.pieces[r, : self.count[r]] for r in live.tolist()]
-        old_pieces = np.unique(np.concatenate(kept)) if kept else np.zeros(0, np.int64)
-        piece_map = np.full(int(self.used[0]), -1, dtype=np.int64)
-        piece_map[old_pieces] = np.arange(len(old_pieces))
-        for name in ("table", "ctrl", "yaw", "timing"):
-            arr = getattr(self, name)
-            arr[: len(old_pieces)] = arr[old_pieces]
-        box_at = 0
-        for new, old in enumerate(live.tolist()):
-            k = int(self.count[old])
-            self.pieces[new, :k] = piece_map[self.pieces[old, :k]]
-            self.starts[new], self.count[new], self.bounds[new] = self.starts[old], k, self.bounds[old]
-            first, boxes = (int(x) for x in self.span[old])
-            self.box_t[box_at : box_at + boxes] = self.box_t[first : first + boxes]
-            self.box[box_at : box_at + boxes] = self.box[first : first + boxes]
-            self.span[new] = box_at, boxes
-            box_at += boxes
-        self.used[:] = len(old_pieces), len(live), box_at
+        _compact(live, self.used, self.table, self.ctrl, self.yaw, self.timing, self.pieces, self.starts,
+                 self.count, self.bounds, self.span, self.box_t, self.box)  # fmt: skip
         self._objects = {int(row_map[r]): p for r, p in self._objects.items() if row_map[r] >= 0}
         return row_map
+
+
+@njit(cache=True)
+def _compact(live, used, table, ctrl, yaw, timing, pieces, starts, count, bounds, span, box_t, box) -> None:
+    """:meth:`PlanStore.compact` on the arrays: pieces and boxes are renumbered in their old
+    order, so every move goes down."""
+    piece_map = np.full(used[0], -1, dtype=np.int64)
+    for r in live:
+        for q in range(count[r]):
+            piece_map[pieces[r, q]] = 0
+    kept = 0
+    for c in range(used[0]):
+        if piece_map[c] == 0:
+            piece_map[c] = kept
+            if kept != c:
+                table[kept], ctrl[kept], yaw[kept], timing[kept] = table[c], ctrl[c], yaw[c], timing[c]
+            kept += 1
+    box_at = 0
+    for new in range(len(live)):
+        old = live[new]
+        k = count[old]
+        for q in range(k):
+            pieces[new, q] = piece_map[pieces[old, q]]
+        starts[new], count[new], bounds[new] = starts[old], k, bounds[old]
+        first, boxes = span[old, 0], span[old, 1]
+        for e in range(boxes):
+            box_t[box_at + e], box[box_at + e] = box_t[first + e], box[first + e]
+        span[new, 0], span[new, 1] = box_at, boxes
+        box_at += boxes
+    used[0], used[1], used[2] = kept, len(live), box_at
 
 
 def _grown(arr: np.ndarray, size: int) -> np.ndarray:

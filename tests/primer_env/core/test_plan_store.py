@@ -108,3 +108,14 @@ def test_a_plan_of_too_many_pieces_is_refused() -> None:
         plan = plan.then(_traj(rng, 0.1 * (k + 1)), 0.1 * (k + 1), 0.0)
     with pytest.raises(ValueError, match="at most 8 pieces"):
         PlanStore().add(plan)
+
+
+def test_a_rows_boxes_come_in_time_order() -> None:
+    # collision.boxes_meet sweeps the boxes in time: both ends must never decrease along a row.
+    rng = np.random.default_rng(4)
+    store = PlanStore()
+    for _ in range(20):
+        row = store.add(_plan(rng))
+        ends = _boxes(store, row)[:, :2]
+        assert (np.diff(ends, axis=0) >= 0).all()
+        assert (ends[:, 0] <= ends[:, 1]).all()
