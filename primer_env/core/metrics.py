@@ -33,6 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike
 
 from primer_env.core.cost import CostWeights
@@ -176,32 +177,23 @@ class EpisodeMetrics:
         The violation flags come from :meth:`DynamicLimits.violations` (the caller needs them too).
         """
         t = np.atleast_1d(t)
-        k = len(t)
-        self.samples += k
+        self.samples += len(t)
         self.t_end = float(t[-1])
         self.final_pos = np.asarray(p)[-1]
-        # Array methods rather than np.sum & co.: the same reductions with less call overhead.
-        self.transl_viol += np.asarray(transl_violation).sum(axis=0)
-        self.yaw_viol += np.asarray(yaw_violation).sum(axis=0)
-        in_range = np.asarray(in_range, bool)
-        in_view = np.asarray(in_view, bool) & in_range
-        self.range_count += in_range.sum(axis=0)
-        self.view_count += in_view.sum(axis=0)
-        # Runs of in-view samples, continued from the previous chunk: the run at row r is r - f
-        # since the last gap f in this chunk, or carry + r + 1 when there was none yet.
-        rows = np.arange(k)[:, None]
-        last_gap = np.maximum.accumulate(np.where(in_view, -1, rows), axis=0)
-        runs = np.where(last_gap < 0, self.run + rows + 1, rows - last_gap) * in_view
-        self.max_run = np.maximum(self.max_run, runs.max(axis=0))
-        self.run = runs[-1].astype(float)
-        dt = self.dt
-        a, j = np.asarray(a), np.asarray(j)
-        jj = j * j
-        self.jerk_sq += dt * jj.sum(axis=(0, 2))
-        self.yaw_acc_sq += dt * np.square(yaw_acc).sum(axis=0)
-        self.fov_int += dt * np.asarray(fov_integrand).sum(axis=0)
-        self.acc_abs += dt * np.sqrt((a * a).sum(axis=-1)).sum(axis=0)
-        self.jerk_abs += dt * np.sqrt(jj.sum(axis=-1)).sum(axis=0)
+        f64 = np.float64
+        _accumulate(
+            np.ascontiguousarray(transl_violation, np.bool_),
+            np.ascontiguousarray(yaw_violation, np.bool_),
+            np.ascontiguousarray(in_range, np.bool_),
+            np.ascontiguousarray(in_view, np.bool_),
+            np.ascontiguousarray(a, f64),
+            np.ascontiguousarray(j, f64),
+            np.ascontiguousarray(yaw_acc, f64),
+            np.ascontiguousarray(fov_integrand, f64),
+            self.dt,
+            self.transl_viol, self.yaw_viol, self.range_count, self.view_count, self.run, self.max_run,
+            self.jerk_sq, self.yaw_acc_sq, self.fov_int, self.acc_abs, self.jerk_abs,
+        )  # fmt: skip
         self.collisions_dd += int(collisions_dd)
         self.collisions_do += int(collisions_do)
         self.collisions_stale += int(collisions_stale)
@@ -258,3 +250,39 @@ class EpisodeMetrics:
             "plans_reverted": float(self.outcomes["reverted"]),
             "plans_late": float(self.outcomes["late"]),
         }
+
+
+@njit(cache=True)
+def _accumulate(
+    transl, yawv, in_range, in_view, a, j, yaw_acc, fov, dt,
+    transl_viol, yaw_viol, range_count, view_count, run, max_run, jerk_sq, yaw_acc_sq, fov_int, acc_abs,
+    jerk_abs,
+) -> None:  # fmt: skip
+    """:meth:`EpisodeMetrics.record`'s sums over ``k`` samples ``(k, n, ...)``, into the per-drone
+    totals. A run of in-view samples continues from the previous call (``run``)."""
+    for i in range(transl.shape[1]):
+        t_v = y_v = ranged = viewed = 0.0
+        jerk = yaw2 = fov_sum = acc = jerk_norm = 0.0
+        for s in range(transl.shape[0]):
+            t_v += transl[s, i]
+            y_v += yawv[s, i]
+            ranged += in_range[s, i]
+            seen = in_view[s, i] and in_range[s, i]
+            viewed += seen
+            run[i] = run[i] + 1.0 if seen else 0.0
+            max_run[i] = max(max_run[i], run[i])
+            jj = j[s, i, 0] * j[s, i, 0] + j[s, i, 1] * j[s, i, 1] + j[s, i, 2] * j[s, i, 2]
+            jerk += jj
+            yaw2 += yaw_acc[s, i] * yaw_acc[s, i]
+            fov_sum += fov[s, i]
+            acc += np.sqrt(a[s, i, 0] * a[s, i, 0] + a[s, i, 1] * a[s, i, 1] + a[s, i, 2] * a[s, i, 2])
+            jerk_norm += np.sqrt(jj)
+        transl_viol[i] += t_v
+        yaw_viol[i] += y_v
+        range_count[i] += ranged
+        view_count[i] += viewed
+        jerk_sq[i] += dt * jerk
+        yaw_acc_sq[i] += dt * yaw2
+        fov_int[i] += dt * fov_sum
+        acc_abs[i] += dt * acc
+        jerk_abs[i] += dt * jerk_norm
