@@ -23,6 +23,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from primer_env.core.bspline import BSpline
+from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import (
     ACC_SCALE,
     BOX_SCALE,
@@ -47,7 +48,7 @@ FIT_TIMES = np.linspace(0.0, HORIZON, NUM_FIT_SAMPLES)
 
 
 @functools.cache
-def _fit_matrix() -> FloatArray:
+def fit_matrix() -> FloatArray:
     """Least-squares map from the 20 samples to the 10 control points."""
     unit = np.eye(NUM_POS_CTRL)
     basis = np.stack([BSpline(unit[i], POS_DEGREE, HORIZON)(FIT_TIMES) for i in range(NUM_POS_CTRL)], axis=1)
@@ -58,7 +59,60 @@ def _fit_matrix() -> FloatArray:
 
 def fit_ctrl(samples: FloatArray) -> FloatArray:
     """Control points ``(..., 10, 3)`` fitted to centre samples ``(..., 20, 3)`` at :data:`FIT_TIMES`."""
-    return np.matmul(_fit_matrix(), samples)
+    return np.matmul(fit_matrix(), samples)
+
+
+@njit(cache=True)
+def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, valid, first) -> None:
+    """The entries of the plans the drones hold: ``held`` ``(n, n)`` the plan row drone ``i``
+    holds from drone ``j`` (-1: none), sampled at drone ``i``'s ``t_a[i] + times`` and fitted
+    (``fit``: :func:`fit_matrix`) into ``ctrl[i, first + j]``, ``valid[i, first + j]``. Drones
+    mostly share A and hold the same plans: each (plan, A) pair is sampled and fitted once."""
+    n = held.shape[0]
+    users_i = np.empty(n * n, dtype=np.int64)
+    users_j = np.empty(n * n, dtype=np.int64)
+    keys = np.empty(n * n)
+    e = 0
+    for i in range(n):
+        for j in range(n):
+            if held[i, j] >= 0:
+                users_i[e], users_j[e] = i, j
+                keys[e] = held[i, j]
+                e += 1
+    if e == 0:
+        return
+    order = np.argsort(keys[:e], kind="mergesort")  # by plan: a plan's users come together
+    nt = len(times)
+    sampled = np.empty((1, nt))
+    # The fits of the current plan at the A times met so far (few: due drones share theirs).
+    seen_t = np.empty(8)
+    seen_ctrl = np.empty((8, NUM_POS_CTRL, 3))
+    seen, last_row = 0, -1
+    for q in range(e):
+        u = order[q]
+        i, j = users_i[u], users_j[u]
+        row, t = held[i, j], t_a[i]
+        if row != last_row:
+            seen, last_row = 0, row
+        slot = -1
+        for w in range(seen):
+            if seen_t[w] == t:
+                slot = w
+                break
+        if slot < 0:
+            slot = seen if seen < len(seen_t) else len(seen_t) - 1
+            sampled[0, :] = t + times
+            pos = sample_rows(table, timing, pieces, starts, count, np.array([row]), sampled, 1)
+            for c in range(NUM_POS_CTRL):
+                for k in range(3):
+                    v = 0.0
+                    for s in range(nt):
+                        v += fit[c, s] * pos[0, 0, s, k]
+                    seen_ctrl[slot, c, k] = v
+            seen_t[slot] = t
+            seen = min(seen + 1, len(seen_t))
+        ctrl[i, first + j] = seen_ctrl[slot]
+        valid[i, first + j] = True
 
 
 def decode_ctrl(slot: FloatArray) -> tuple[FloatArray, FloatArray]:

@@ -36,7 +36,15 @@ from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_action
-from primer_env.observation import FIT_TIMES, encode_own, encode_slot_groups, fit_ctrl, yaw_rotations
+from primer_env.observation import (
+    FIT_TIMES,
+    encode_own,
+    encode_slot_groups,
+    fit_ctrl,
+    fit_held,
+    fit_matrix,
+    yaw_rotations,
+)
 from primer_env.scenarios import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -439,16 +447,11 @@ class Swarm:
             self.t, t_a[:, None] + FIT_TIMES, self.loc_error
         )
         ctrl[:, :m] = fit_ctrl(predicted)
-        # The others' committed plans as each drone holds them, at its own A. Drones mostly share
-        # A and hold the same plans: each (plan, A) pair is sampled and fitted once.
-        ii, jj = np.nonzero(self.decon.held[:, :, HELD_SEQ] >= 0)
-        if len(ii):
-            rows = self.decon.held[ii, jj, HELD_COMMITTED]
-            _, a_code = np.unique(t_a, return_inverse=True)  # the few distinct A times
-            _, first, which = np.unique(rows * n + a_code[ii], return_index=True, return_inverse=True)
-            times = t_a[ii[first]][:, None] + FIT_TIMES
-            ctrl[ii, m + jj] = fit_ctrl(self._sample(rows[first], times, orders=1)[0, :, :, :3])[which]
-            valid[ii, m + jj] = True
+        # The others' committed plans as each drone holds them, at its own A.
+        store, held = self.decon.store, self.decon.held[:, :, HELD_COMMITTED]
+        rows = np.where(self.decon.held[:, :, HELD_SEQ] >= 0, held, -1)
+        fit_held(rows, t_a, fit_matrix(), FIT_TIMES, store.table, store.timing, store.pieces, store.starts,
+                 store.count, ctrl, valid, m)  # fmt: skip
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(
