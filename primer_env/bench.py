@@ -29,21 +29,18 @@ from contextlib import contextmanager  # noqa: E402
 import numpy as np  # noqa: E402
 
 #: The stages of a step, each the functions whose own time (less that of any other stage they
-#: call) it counts, as (module, owner, attribute); the rest of ``env.step`` is "env API".
+#: call) it counts, as (module, owner, attribute); the rest of ``env.step`` is "env API". The
+#: substeps' kinematics (sampling, localization error, attitude, camera view, box overlaps, limit
+#: checks) are one compiled call, counted as "dynamics".
 STAGES: dict[str, tuple[tuple[str, str | None, str], ...]] = {
     "planning cycle": (("primer_env.simulation", "Swarm", "submit_all"),
                        ("primer_env.simulation", "Swarm", "fail"),
                        ("primer_env.simulation", "Swarm", "_run_events")),
-    "perception": (("primer_env.core.camera", "Camera", "view"),
-                   ("primer_env.simulation", "Swarm", "_detect"),
+    "perception": (("primer_env.simulation", "Swarm", "_detect"),
                    ("primer_env.simulation", "Swarm", "_share_tracks")),
     "dynamics": (("primer_env.simulation", "Swarm", "_sample_committed"),
-                 ("primer_env.simulation", "Swarm", "_drift_errors"),
-                 ("primer_env.core.obstacles", "TrefoilObstacles", "position"),
-                 ("primer_env.simulation", None, "attitude_from_flat")),
-    "collisions": (("primer_env.simulation", "Swarm", "_overlaps"),),
+                 ("primer_env.simulation", None, "substeps")),
     "metrics": (("primer_env.core.metrics", "EpisodeMetrics", "record"),
-                ("primer_env.core.metrics", "DynamicLimits", "stacked_violations"),
                 ("primer_env.simulation", "Swarm", "_arrivals"),
                 ("primer_env.simulation", "Swarm", "_stale_collisions")),
     "observation": (("primer_env.simulation", "Swarm", "observe_all"),

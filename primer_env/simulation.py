@@ -21,9 +21,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from primer_env.config import EnvConfig
 from primer_env.core.camera import attitude_from_flat
-from primer_env.core.collision import box_overlaps
 from primer_env.core.comm import MessageBus
-from primer_env.core.cost import CostWeights, fov_rate
+from primer_env.core.cost import CostWeights, cos_half_angle
 from primer_env.core.deconfliction import (
     COMMITTED,
     HELD_COMMITTED,
@@ -32,7 +31,8 @@ from primer_env.core.deconfliction import (
     Deconfliction,
     PlanStatus,
 )
-from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
+from primer_env.core.kinematics import substeps
+from primer_env.core.metrics import STALE_TRACK_AGE, VIOLATION_TOL, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_action
@@ -110,6 +110,8 @@ class Swarm:
         )
         self.camera = cfg.camera
         self.limits = cfg.limits
+        lim, tol = cfg.limits, 1.0 + VIOLATION_TOL
+        self._limits = np.array([lim.v * tol, lim.a * tol, lim.j * tol, lim.yaw_rate * tol])
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
         # The per-step overlap test's constant.
         self._reach = np.concatenate(  # (n + m, 3): the centre gap per axis that overlaps
@@ -259,29 +261,28 @@ class Swarm:
         lookahead = self._lookaheads()  # no submits until the next step: valid for the contexts too
         times[:, k] = ts[-1] + lookahead
         raw_all = self._sample_committed(times)
-        raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)
-        p, a, j = raw[0, ..., :3], raw[2, ..., :3], raw[3, ..., :3]  # raw[1:]: v, a, j stacked
-        yaw, yaw_rate, yaw_acc = raw[0, ..., 3], raw[1, ..., 3], raw[2, ..., 3]
-        err = self._drift_errors(k)  # (k, n, 3)
-        true_pos = p - err
-
-        obs_pos = self.obstacles.position(ts)  # (k, m, 3)
+        raw = raw_all[:, :, :k].transpose(0, 2, 1, 3)  # (4, k, n, 4)
+        a, j = raw[2, ..., :3], raw[3, ..., :3]
+        yaw_acc = raw[2, ..., 3]
         n, m = self.n, self.obstacles.num
-        rot = attitude_from_flat(a.reshape(-1, 3), yaw.reshape(-1))
-        cam = true_pos.reshape(-1, 3)
-        pts = np.repeat(obs_pos, n, axis=0)  # (k*n, m, 3)
+        err, true_pos, obs_pos = np.empty((k, n, 3)), np.empty((k, n, 3)), np.empty((k, m, 3))
+        rot = np.empty((k * n, 3, 3))
+        in_view, in_range = np.zeros((k * n, m), dtype=bool), np.zeros((k * n, m), dtype=bool)
+        cos_axis, integrand = np.zeros((k * n, m)), np.empty((k, n))
+        do, collision = np.zeros((k, n, m), dtype=bool), np.zeros(n, dtype=bool)
+        transl, yawv = np.empty((k, n), dtype=bool), np.empty((k, n), dtype=bool)
+        ob, cam = self.obstacles, self.camera
+        pairs = substeps(
+            raw_all, ts, self._free_walk, self._walk_sigma, cfg.loc_error_bound, self.rng, ob.center, ob.gain,
+            ob.offset, ob.slower, cam.tan_half_x, cam.tan_half_y, cam.depth, cos_half_angle(cfg.fov_x_deg),
+            self._limits, self._reach, err, true_pos, obs_pos, rot, in_view, in_range, cos_axis, integrand,
+            do, collision, transl, yawv,
+        )  # fmt: skip
+        self.loc_error = err[-1]
+        in_view, in_range = in_view.reshape(k, n, m), in_range.reshape(k, n, m)
         if m:
-            in_view, in_range, cos_axis = self.camera.view(rot, cam, pts)
-            in_view, in_range = in_view.reshape(k, n, m), in_range.reshape(k, n, m)
-            integrand = fov_rate(cos_axis, cfg.fov_x_deg).reshape(k, n)
             self._detect(ts, in_view, obs_pos, err)
-        else:
-            in_view = in_range = np.zeros((k, n, 0), dtype=bool)
-            integrand = np.zeros((k, n))
 
-        pairs, do, collision = self._overlaps(true_pos, obs_pos)
-
-        transl, yawv = self.limits.stacked_violations(raw[1:, ..., :3], yaw_rate)
         self.metrics.record(
             ts,
             true_pos,
@@ -302,7 +303,7 @@ class Swarm:
         self.t = float(ts[-1])
         self.steps += 1
         self.true_pos = true_pos[-1]
-        self.rot = rot.reshape(k, n, 3, 3)[-1]
+        self.rot = rot[(k - 1) * n :]
         self._share_tracks()
         self._prepare_contexts(raw_all[:, :, k - 1 :], lookahead)
         return StepResult(
@@ -332,19 +333,6 @@ class Swarm:
         gap = self.true_pos - self.goals
         return np.sqrt((gap * gap).sum(axis=1))
 
-    def _overlaps(
-        self, true_pos: FloatArray, obs_pos: FloatArray
-    ) -> tuple[int, NDArray[np.bool_], NDArray[np.bool_]]:
-        """Box overlaps at every substep: the drone pairs in overlap (each pair once, summed over
-        the substeps), the drone-obstacle overlaps ``(k, n, m)``, and which drones overlapped
-        anything."""
-        do = np.zeros((*true_pos.shape[:2], len(self._reach) - self.n), dtype=bool)
-        hit = np.zeros(self.n, dtype=bool)
-        pairs = box_overlaps(
-            np.ascontiguousarray(true_pos), np.ascontiguousarray(obs_pos), self._reach, do, hit
-        )
-        return pairs, do, hit
-
     def _run_events(self, ts: FloatArray) -> None:
         """The step's message deliveries and replanning cycles (:meth:`Deconfliction.run`)."""
         outcomes, shares = self.decon.run(
@@ -360,23 +348,6 @@ class Swarm:
         shares = shares[shares[:, 1] == KIND_SHARE]
         if len(shares):
             self.perception.receive_shares(shares[:, 0], shares[:, 2])
-
-    def _drift_errors(self, k: int) -> FloatArray:
-        """Localization errors (estimate minus truth) at the k substeps: a reflected random walk.
-
-        The free walk is folded into ``[-bound, bound]`` by a triangle wave, which is exactly a
-        walk reflected at both bounds.
-        """
-        bound = self.cfg.loc_error_bound
-        if bound == 0.0:
-            return np.zeros((k, self.n, 3))
-        steps = self.rng.normal(0.0, self._walk_sigma, (k, self.n, 3))
-        free = self._free_walk + np.cumsum(steps, axis=0)
-        self._free_walk = free[-1]
-        y = np.mod(free + bound, 4.0 * bound)
-        err = np.where(y < 2.0 * bound, y - bound, 3.0 * bound - y)
-        self.loc_error = err[-1]
-        return err
 
     def _detect(self, ts: FloatArray, seen: NDArray[np.bool_], obs_pos: FloatArray, err: FloatArray) -> None:
         if self.perception.oracle or not seen.any():

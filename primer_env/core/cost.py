@@ -58,7 +58,7 @@ def cos_off_axis(rot: ArrayLike, cam_pos: ArrayLike, points: ArrayLike) -> Float
 
 def fov_rate(cos_angle: ArrayLike, fov_x_deg: float, mask: ArrayLike | None = None) -> FloatArray:
     """``sum_i f_i^3`` over the last axis (obstacles), optionally masked; the FOV integrand."""
-    f = _cos_half_angle(float(fov_x_deg)) - np.asarray(cos_angle, float)
+    f = cos_half_angle(float(fov_x_deg)) - np.asarray(cos_angle, float)
     f3 = f**3
     if mask is not None:
         f3 = np.where(mask, f3, 0.0)
@@ -83,7 +83,7 @@ def fov_stretch(fov_x_deg: float, fov_y_deg: float | None) -> float:
 
 
 @functools.lru_cache(maxsize=8)
-def _cos_half_angle(fov_deg: float) -> float:
+def cos_half_angle(fov_deg: float) -> float:
     """``cos(fov / 2)`` (computed once per field of view: the env asks at every step)."""
     return float(np.cos(np.deg2rad(fov_deg) / 2.0))
 

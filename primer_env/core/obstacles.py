@@ -58,7 +58,7 @@ class TrefoilObstacles:
             raise ValueError("size must be > 0 on every axis")
 
     @functools.cached_property
-    def _gain(self) -> FloatArray:
+    def gain(self) -> FloatArray:
         """The per-axis amplitudes ``(sx / 6, sy / 5, sz / 2)``, shape ``(n, 3)``."""
         return self.scale / np.array([6.0, 5.0, 2.0])
 
@@ -74,7 +74,7 @@ class TrefoilObstacles:
         # One sine call for the three harmonics, one cosine call for the first two.
         phase = tau * _HARMONICS + o
         sin, cos = np.sin(phase), np.cos(phase[:2])
-        gain = self._gain
+        gain = self.gain
         out = np.empty((len(t), self.num, 3))
         out[..., 0] = gain[:, 0] * (sin[0] + 2.0 * sin[1])
         out[..., 1] = gain[:, 1] * (cos[0] - 2.0 * cos[1])
