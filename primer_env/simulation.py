@@ -31,7 +31,15 @@ from primer_env.core.deconfliction import (
     Deconfliction,
     PlanStatus,
 )
-from primer_env.core.kinematics import substeps
+from primer_env.core.kinematics import (
+    IN_VIEW_LAST,
+    SUMMARY,
+    TRANSL_ANY,
+    VIEWING,
+    VIOLATING,
+    YAW_ANY,
+    substeps,
+)
 from primer_env.core.metrics import STALE_TRACK_AGE, VIOLATION_TOL, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
@@ -271,17 +279,19 @@ class Swarm:
         cos_axis, integrand = np.zeros((k * n, m)), np.empty((k, n))
         do, collision = np.zeros((k, n, m), dtype=bool), np.zeros(n, dtype=bool)
         transl, yawv = np.empty((k, n), dtype=bool), np.empty((k, n), dtype=bool)
-        ob, cam = self.obstacles, self.camera
-        pairs = substeps(
-            raw_all, ts, self._free_walk, self._walk_sigma, cfg.loc_error_bound, self.rng, ob.center, ob.gain,
+        range_any, view_any = np.empty((k, n), dtype=bool), np.empty((k, n), dtype=bool)
+        summary = np.empty((n, len(SUMMARY)))
+        ob, cam, bound = self.obstacles, self.camera, cfg.loc_error_bound
+        walk = self.rng.normal(0.0, self._walk_sigma, (k, n, 3)) if bound > 0.0 else err
+        pairs, touching = substeps(
+            raw_all, ts, self._free_walk, walk, bound, ob.center, ob.gain,
             ob.offset, ob.slower, cam.tan_half_x, cam.tan_half_y, cam.depth, cos_half_angle(cfg.fov_x_deg),
             self._limits, self._reach, err, true_pos, obs_pos, rot, in_view, in_range, cos_axis, integrand,
-            do, collision, transl, yawv,
+            do, collision, transl, yawv, range_any, view_any, summary,
         )  # fmt: skip
         self.loc_error = err[-1]
-        in_view, in_range = in_view.reshape(k, n, m), in_range.reshape(k, n, m)
         if m:
-            self._detect(ts, in_view, obs_pos, err)
+            self._detect(ts, in_view.reshape(k, n, m), obs_pos, err)
 
         self.metrics.record(
             ts,
@@ -291,11 +301,11 @@ class Swarm:
             transl,
             yawv,
             yaw_acc,
-            in_range.any(-1),
-            in_view.any(-1),
+            range_any,
+            view_any,
             integrand,
             pairs,
-            int(do.sum()),
+            touching,
             self._stale_collisions(do, ts),
         )
         arrived_now = self._arrivals(ts, true_pos)
@@ -310,11 +320,11 @@ class Swarm:
             progress=dist_before - self._goal_distance(),
             arrived_now=arrived_now,
             collision=collision,
-            violation_frac=(transl | yawv).sum(axis=0) / k,
-            fov_frac=(in_view & in_range).any(-1).sum(axis=0) / k,
-            in_fov_count=in_view[-1].sum(axis=-1),
-            transl_violation=transl.any(axis=0),
-            yaw_violation=yawv.any(axis=0),
+            violation_frac=summary[:, VIOLATING] / k,
+            fov_frac=summary[:, VIEWING] / k,
+            in_fov_count=summary[:, IN_VIEW_LAST].astype(np.int64),
+            transl_violation=summary[:, TRANSL_ANY] > 0,
+            yaw_violation=summary[:, YAW_ANY] > 0,
             any_collision=bool(collision.any()),
         )
 
