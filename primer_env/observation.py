@@ -152,12 +152,6 @@ def yaw_rotations(yaw: FloatArray) -> FloatArray:
     return rot
 
 
-def _clip_unit(x: FloatArray) -> FloatArray:
-    """``np.clip(x, -1, 1)`` in place (two ufunc calls: less overhead than ``np.clip``)."""
-    np.maximum(x, -1.0, out=x)
-    return np.minimum(x, 1.0, out=x)
-
-
 def encode_own(
     p: FloatArray,
     v: FloatArray,
@@ -174,20 +168,69 @@ def encode_own(
     """
     if rot is None:
         rot = yaw_rotations(yaw)
-    # v, a and the goal offset into frame f with one batched product (rows times R).
-    rows = np.empty((len(p), 3, 3))
-    rows[:, 0], rows[:, 1] = v, a
-    np.subtract(goal, p, out=rows[:, 2])
-    local = rows @ rot
-    g = local[:, 2]
-    dist = np.sqrt((g * g).sum(axis=1, keepdims=True))
     own = np.empty((len(p), OWN_DIM))
-    own[:, 0:3] = local[:, 0] / VEL_SCALE
-    own[:, 3:6] = local[:, 1] / ACC_SCALE
-    own[:, 6] = yaw_rate / YAW_RATE_SCALE
-    own[:, 7:10] = g * (np.minimum(1.0, GOAL_SCALE / np.maximum(dist, 1e-12)) / GOAL_SCALE)
-    own[:, 10] = due
-    return _clip_unit(own)
+    f64 = np.float64
+    args = (np.ascontiguousarray(x, f64) for x in (p, v, a, yaw_rate, goal, due, rot))
+    _encode_own(*args, own)
+    return own
+
+
+@njit(cache=True)
+def _encode_own(p, v, a, yaw_rate, goal, due, rot, own) -> None:
+    for i in range(len(p)):
+        # v, a and the goal offset into frame f (rows times R).
+        g = np.empty(3)
+        for k in range(3):
+            lv = v[i, 0] * rot[i, 0, k] + v[i, 1] * rot[i, 1, k] + v[i, 2] * rot[i, 2, k]
+            la = a[i, 0] * rot[i, 0, k] + a[i, 1] * rot[i, 1, k] + a[i, 2] * rot[i, 2, k]
+            d0, d1, d2 = goal[i, 0] - p[i, 0], goal[i, 1] - p[i, 1], goal[i, 2] - p[i, 2]
+            g[k] = d0 * rot[i, 0, k] + d1 * rot[i, 1, k] + d2 * rot[i, 2, k]
+            own[i, k] = lv / VEL_SCALE
+            own[i, 3 + k] = la / ACC_SCALE
+        dist = np.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2])
+        scale = min(1.0, GOAL_SCALE / max(dist, 1e-12)) / GOAL_SCALE
+        own[i, 6] = yaw_rate[i] / YAW_RATE_SCALE
+        for k in range(3):
+            own[i, 7 + k] = g[k] * scale
+        own[i, 10] = due[i]
+        for c in range(OWN_DIM):
+            own[i, c] = min(max(own[i, c], -1.0), 1.0)
+
+
+@njit(cache=True)
+def fit_predictions(
+    t_now, t_a, times, fit, t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate,
+    ctrl, valid, age,
+) -> None:  # fmt: skip
+    """The obstacle entries from perception's tracks (see
+    :meth:`~primer_env.core.perception.Perception.predict_all`): each drone's prediction of each
+    obstacle at its ``t_a + times``, fitted (``fit``) into ``ctrl[:, o]``, with ``valid[:, o]`` and
+    ``age`` (the time since the detection it rests on; 0 where unknown)."""
+    n, no, nt = t_last.shape[0], t_last.shape[1], len(times)
+    pos = np.empty((nt, 3))
+    for i in range(n):
+        for o in range(no):
+            shared = shared_t_last[i, o] > t_last[i, o]  # the newer of its own and a teammate's
+            rest = shared_t_last[i, o] if shared else t_last[i, o]
+            known = np.isfinite(rest) and t_now - rest <= forget_after
+            valid[i, o] = known
+            if not known:
+                age[i, o] = 0.0
+                ctrl[i, o] = 0.0
+                continue
+            age[i, o] = t_now - rest
+            c = shared_coeffs[i, o] if shared else coeffs[i, o]
+            for f in range(nt):
+                dt = min(t_a[i] + times[f], rest + extrapolate) - rest
+                dt2 = dt * dt
+                for k in range(3):
+                    pos[f, k] = c[0, k] + dt * c[1, k] + dt2 * c[2, k]
+            for q in range(fit.shape[0]):
+                for k in range(3):
+                    total = 0.0
+                    for f in range(nt):
+                        total += fit[q, f] * pos[f, k]
+                    ctrl[i, o, q, k] = total
 
 
 def encode_slots(

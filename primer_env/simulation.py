@@ -51,6 +51,7 @@ from primer_env.observation import (
     fit_ctrl,
     fit_held,
     fit_matrix,
+    fit_predictions,
     yaw_rotations,
 )
 from primer_env.scenarios import Scenario
@@ -402,17 +403,16 @@ class Swarm:
         return now
 
     # -- observation -------------------------------------------------------------------------
-    def _observed_sizes(self, known: NDArray[np.bool_]) -> FloatArray:
+    def _observed_sizes(self, age: FloatArray) -> FloatArray:
         """Box edges of every slot entry ``(n, m + n, 3)``: the true ones, the obstacles' grown by
-        ``2 * track_growth * age``, ``age`` being the time since the detection the drone's
-        prediction rests on (:meth:`Perception.age`; fresh tracks are what the experts' margin
-        covers)."""
+        ``2 * track_growth * age``, ``age`` ``(n, m)`` being the time since the detection the
+        drone's prediction rests on (0 where it knows none; fresh tracks are what the experts'
+        margin covers)."""
         growth, m = self.cfg.track_growth, self.obstacles.num
         if not growth or not m:
             return self._slot_sizes
-        age = self.perception.age(self.t)
         sizes = self._slot_sizes.copy()
-        sizes[:, :m] += 2.0 * growth * np.where(known, age, 0.0)[..., None]
+        sizes[:, :m] += 2.0 * growth * age[..., None]
         return sizes
 
     def observe_all(self, max_obstacles: int, max_agents: int) -> dict[str, FloatArray]:
@@ -424,10 +424,15 @@ class Swarm:
         # Entries of the obstacles, then of the other drones, as fitted control points.
         ctrl = np.zeros((n, m + n, NUM_POS_CTRL, 3))
         valid = np.zeros((n, m + n), dtype=bool)
-        valid[:, :m], predicted = self.perception.predict_all(
-            self.t, t_a[:, None] + FIT_TIMES, self.loc_error
-        )
-        ctrl[:, :m] = fit_ctrl(predicted)
+        perc, age = self.perception, np.zeros((n, m))
+        if perc.oracle:
+            valid[:, :m], predicted = perc.predict_all(self.t, t_a[:, None] + FIT_TIMES, self.loc_error)
+            ctrl[:, :m] = fit_ctrl(predicted)
+        else:
+            perc.refit()
+            tracks = perc.t_last, perc.shared_t_last, perc.coeffs, perc.shared_coeffs
+            settings = perc.cfg.forget_after, perc.cfg.extrapolate
+            fit_predictions(self.t, t_a, FIT_TIMES, fit_matrix(), *tracks, *settings, ctrl, valid, age)
         # The others' committed plans as each drone holds them, at its own A.
         store, held = self.decon.store, self.decon.held[:, :, HELD_COMMITTED]
         rows = np.where(self.decon.held[:, :, HELD_SEQ] >= 0, held, -1)
@@ -436,7 +441,7 @@ class Swarm:
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(
-            ctrl, valid, self._observed_sizes(valid[:, :m]), p, rot, groups
+            ctrl, valid, self._observed_sizes(age), p, rot, groups
         )
         own = encode_own(p, at_a[1, :, :3], at_a[2, :, :3], yaw, at_a[1, :, 3], self.goals, due, rot)
         return {

@@ -152,7 +152,7 @@ class Perception:
             self.t_last[d, o] = times[k]
             self._dirty[d, o] = True
 
-    def _refit(self) -> None:
+    def refit(self) -> None:
         """Least-squares fits of every track with new detections, by batched normal equations."""
         d, o = np.nonzero(self._dirty)
         if len(d) == 0:
@@ -181,7 +181,7 @@ class Perception:
         """The drone's own fit of an obstacle, or ``None`` if it never detected it."""
         if not np.isfinite(self.t_last[drone, obstacle]):
             return None
-        self._refit()
+        self.refit()
         return TrackFit(
             self.coeffs[drone, obstacle].copy(), float(self.t_last[drone, obstacle]), self.cfg.extrapolate
         )
@@ -190,7 +190,7 @@ class Perception:
         """Keep the drone's own fits as a share to broadcast; returns its row, which
         :meth:`receive_shares` takes (``share_coeffs[row]``, ``share_t[row]``: ``-inf`` for an
         obstacle it never detected)."""
-        self._refit()
+        self.refit()
         row = self._shares
         if row == len(self.share_t):
             self.share_coeffs = np.concatenate([self.share_coeffs, np.zeros_like(self.share_coeffs)])
@@ -245,7 +245,7 @@ class Perception:
         if self.oracle:
             pos = self.obstacles.position(times.ravel()).reshape(nd, m, no, 3).transpose(0, 2, 1, 3)
             return np.ones((nd, no), dtype=bool), pos + np.asarray(frame_offset)[:, None, None, :]
-        self._refit()
+        self.refit()
         use_shared, t_last = self._resting_on()
         coeffs = np.where(use_shared[..., None, None], self.shared_coeffs, self.coeffs)
         known = np.isfinite(t_last) & (t_now - t_last <= self.cfg.forget_after)
