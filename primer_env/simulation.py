@@ -380,10 +380,11 @@ class Swarm:
         every = max(1, round(self.cfg.share_period / self.cfg.decision_dt))
         if self.steps % every:
             return
-        saw = self.perception.t_last.max(axis=1) > self.t - self.cfg.share_period - 1e-9
-        for i in np.nonzero(saw)[0]:
-            self._track_seq += 1
-            self.bus.send(self.t, int(i), KIND_SHARE, self._track_seq, self.perception.share(int(i)), 0)
+        senders = np.nonzero(self.perception.t_last.max(axis=1) > self.t - self.cfg.share_period - 1e-9)[0]
+        if len(senders):
+            seqs = self._track_seq + 1 + np.arange(len(senders))
+            self._track_seq += len(senders)
+            self.bus.send_many(self.t, senders, KIND_SHARE, seqs, self.perception.share(senders))
 
     def _arrivals(self, ts: FloatArray, true_pos: FloatArray) -> NDArray[np.bool_]:
         tol = self.cfg.goal_tolerance

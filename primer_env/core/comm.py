@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
 #: Delays are drawn from the generator in blocks of this many (one call per block, same stream).
 DELAY_BLOCK = 256
@@ -119,6 +120,12 @@ def pop_due(
     return due
 
 
+@njit(cache=True)
+def _send_many(times, ints, state, earliest, delays, delta_max, rng, t, senders, kind, seqs, a) -> None:
+    for q in range(len(senders)):
+        send(times, ints, state, earliest, delays, delta_max, rng, t, senders[q], kind, seqs[q], a[q], 0)
+
+
 class MessageBus:
     """Delayed broadcast between ``num_nodes`` nodes.
 
@@ -171,6 +178,14 @@ class MessageBus:
             a,
             b,
         )
+
+    def send_many(
+        self, t: float, senders: NDArray[np.int64], kind: int, seqs: NDArray[np.int64], a: NDArray[np.int64]
+    ) -> None:
+        """:meth:`send` of one message per sender, in order (``b`` = 0)."""
+        self.reserve(len(senders))
+        args = (self.times, self.ints, self.state, self.earliest, self.delays, self.delta_max, self.rng)
+        _send_many(*args, t, senders, kind, seqs, a)
 
     def broadcast(self, t: float, sender: int, kind: str, seq: int, payload: Any) -> None:
         """Send ``payload`` at time ``t`` to every node but the sender."""

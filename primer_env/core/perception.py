@@ -186,18 +186,22 @@ class Perception:
             self.coeffs[drone, obstacle].copy(), float(self.t_last[drone, obstacle]), self.cfg.extrapolate
         )
 
-    def share(self, drone: int) -> int:
-        """Keep the drone's own fits as a share to broadcast; returns its row, which
+    def share(self, drones: ArrayLike) -> NDArray[np.int64]:
+        """Keep each drone's own fits as a share to broadcast; returns their rows, which
         :meth:`receive_shares` takes (``share_coeffs[row]``, ``share_t[row]``: ``-inf`` for an
-        obstacle it never detected)."""
+        obstacle the drone never detected)."""
+        drones = np.atleast_1d(np.asarray(drones, np.int64))
         self.refit()
-        row = self._shares
-        if row == len(self.share_t):
+        first, k = self._shares, len(drones)
+        while first + k > len(self.share_t):
             self.share_coeffs = np.concatenate([self.share_coeffs, np.zeros_like(self.share_coeffs)])
             self.share_t = np.concatenate([self.share_t, np.full_like(self.share_t, -np.inf)])
-        self.share_coeffs[row], self.share_t[row] = self.coeffs[drone], self.t_last[drone]
-        self._shares += 1
-        return row
+        self.share_coeffs[first : first + k], self.share_t[first : first + k] = (
+            self.coeffs[drones],
+            self.t_last[drones],
+        )
+        self._shares += k
+        return np.arange(first, first + k)
 
     def receive_shares(self, drones: ArrayLike, rows: ArrayLike) -> None:
         """Shares ``rows`` arriving at ``drones``, in arrival order: each fit that rests on a newer

@@ -126,7 +126,7 @@ def test_shared_fit_predicts_like_its_owner():
     times = np.arange(0.0, 1.0, 0.1)
     _detect(perc, 0, 0, times, p0 + times[:, None] * vel, 2, 2)
     fit = perc.own_fit(0, 0)  # what a share of drone 0 carries
-    row = perc.share(0)
+    (row,) = perc.share([0])
     np.testing.assert_array_equal(perc.share_coeffs[row, 0], fit.coeffs)
     assert perc.share_t[row, 0] == fit.t_last
     query = np.array([0.9, 1.2, 5.0])
@@ -177,7 +177,7 @@ def test_shared_fit_lets_another_drone_know_the_obstacle():
     p0, vel = np.array([2.0, 0.0, 1.0]), np.array([0.0, 0.4, 0.0])
     times = np.arange(0.0, 0.55, 0.05)
     _detect(perc, 0, 1, times, p0 + times[:, None] * vel, 3, 2)
-    row = perc.share(0)
+    (row,) = perc.share([0])
     np.testing.assert_array_equal(np.isfinite(perc.share_t[row]), [False, True])  # only what it saw
     perc.receive_shares([1], [row])
 
@@ -196,10 +196,10 @@ def test_most_recent_fit_wins():
     old, new, newest = [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [2.0, 0.0, 1.0]
     _detect(perc, 1, 0, [0.0], [old], 2, 1)  # drone 1's own detection at t = 0
     _detect(perc, 0, 0, [1.0], [new], 2, 1)  # drone 0 sees it later
-    stale = perc.share(1)
-    perc.receive_shares([1], [perc.share(0)])
+    stale = perc.share([1])
+    perc.receive_shares([1], perc.share([0]))
     np.testing.assert_allclose(perc.predict(1, 1.0, [1.0], np.zeros(3))[1][0, 0], new)
-    perc.receive_shares([1], [stale])  # an older share does not replace a newer one
+    perc.receive_shares([1], stale)  # an older share does not replace a newer one
     np.testing.assert_allclose(perc.predict(1, 1.0, [1.0], np.zeros(3))[1][0, 0], new)
     _detect(perc, 1, 0, [2.0], [newest], 2, 1)  # now drone 1's own track is the newest
     np.testing.assert_allclose(perc.predict(1, 2.0, [2.0], np.zeros(3))[1][0, 0], newest)
@@ -209,14 +209,14 @@ def test_of_equally_recent_shares_the_first_to_arrive_is_kept():
     perc = _tracking(num_drones=3, num_obstacles=1, poly_degree=0)
     _detect(perc, 0, 0, [1.0], [[1.0, 0.0, 1.0]], 3, 1)  # the same frame seen from two drones
     _detect(perc, 1, 0, [1.0], [[1.2, 0.0, 1.0]], 3, 1)
-    perc.receive_shares([2, 2], [perc.share(1), perc.share(0)])
+    perc.receive_shares([2, 2], perc.share([1, 0]))
     np.testing.assert_allclose(perc.predict(2, 1.0, [1.0], np.zeros(3))[1][0, 0], [1.2, 0.0, 1.0])
 
 
 def test_obstacle_is_forgotten_after_forget_after():
     perc = _tracking(forget_after=5.0)
     _detect(perc, 0, 0, [0.5, 1.0], [[1.0, 1.0, 1.0]] * 2, 2, 2)
-    perc.receive_shares([1], [perc.share(0)])
+    perc.receive_shares([1], perc.share([0]))
     for drone in (0, 1):
         assert perc.predict(drone, 5.9, [6.0], np.zeros(3))[0].tolist() == [0]
         assert perc.predict(drone, 6.1, [6.1], np.zeros(3))[0].tolist() == []
@@ -226,8 +226,8 @@ def test_age_counts_from_the_detection_the_prediction_rests_on():
     perc = _tracking(num_drones=3, num_obstacles=2)
     _detect(perc, 0, 1, [0.2, 0.5], [[1.0, 1.0, 1.0]] * 2, 3, 2)
     _detect(perc, 1, 1, [0.9], [[1.0, 1.0, 1.0]], 3, 2)
-    perc.receive_shares([0], [perc.share(1)])  # drone 1's newer detection
-    perc.receive_shares([2], [perc.share(0)])  # drone 0's own fit: it rests on t = 0.5
+    perc.receive_shares([0], perc.share([1]))  # drone 1's newer detection
+    perc.receive_shares([2], perc.share([0]))  # drone 0's own fit: it rests on t = 0.5
     age = perc.age(1.5)
     np.testing.assert_allclose(age[:, 1], [0.6, 0.6, 1.0])
     assert np.all(np.isinf(age[:, 0]))  # never detected by anyone
