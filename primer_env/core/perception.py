@@ -25,13 +25,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from primer_env.core.obstacles import TrefoilObstacles
 
+_EYE3 = np.eye(3)
+
 #: The message-bus kind of a track share (column ``a``: its :meth:`Perception.share` row).
 KIND_SHARE = 2
 
 FloatArray = NDArray[np.float64]
 PERCEPTION_MODES = ("tracking", "oracle")
-_POWERS = np.arange(3)  # polynomial powers of the fits (degree at most 2)
-_EYE3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -153,28 +153,21 @@ class Perception:
             self._dirty[d, o] = True
 
     def refit(self) -> None:
-        """Least-squares fits of every track with new detections, by batched normal equations."""
-        d, o = np.nonzero(self._dirty)
-        if len(d) == 0:
+        """Least-squares fits of every track with new detections, by batched normal equations.
+
+        The weighted powers are gathered by a compiled loop; the products and solves stay NumPy's
+        (the fits' round-off, which their conditioning amplifies, is what the recording holds)."""
+        if not self._dirty.any():
             return
-        t_last = self.t_last[d, o]
-        dt = self.hist_t[d, o] - t_last[:, None]  # (k, W); -inf where empty
-        use = dt >= -self.cfg.window
-        # The degree is capped by the number of distinct detection times (repeats add no rank).
-        distinct = np.maximum((self.hist_new[d, o] & use).sum(axis=1), 1)
-        degree = np.minimum(self.cfg.poly_degree, distinct - 1)  # (k,)
-        active = _POWERS[None, :] <= degree[:, None]  # (k, 3): the coefficients this fit has
-        dt = np.where(use, dt, 0.0)
-        weight = use.astype(float)
-        vander = np.empty((*dt.shape, 3))  # (k, W, 3): weighted 1, dt, dt^2 (filled in place)
-        vander[..., 0] = weight
-        np.multiply(dt, weight, out=vander[..., 1])
-        np.multiply(dt * dt, weight, out=vander[..., 2])
-        vander *= active[:, None, :]
+        d, o = np.nonzero(self._dirty)
+        w = self.cfg.max_samples
+        vander, weighted = np.empty((len(d), w, 3)), np.empty((len(d), w, 3))
+        active = np.empty((len(d), 3), dtype=bool)
+        _vandermonde(d, o, self.t_last, self.hist_t, self.hist_p, self.hist_new, self.cfg.window,
+                     self.cfg.poly_degree, vander, weighted, active)  # fmt: skip
         vt = vander.transpose(0, 2, 1)
         normal = vt @ vander + _EYE3 * ~active[:, :, None]  # unused coefficients: pinned to zero
-        rhs = vt @ (self.hist_p[d, o] * weight[:, :, None])
-        self.coeffs[d, o] = np.linalg.solve(normal, rhs)
+        self.coeffs[d, o] = np.linalg.solve(normal, vt @ weighted)
         self._dirty[d, o] = False
 
     def own_fit(self, drone: int, obstacle: int) -> TrackFit | None:
@@ -284,3 +277,31 @@ def _receive(drones, rows, share_coeffs, share_t, shared_coeffs, shared_t_last) 
             if share_t[row, o] > shared_t_last[d, o]:
                 shared_coeffs[d, o] = share_coeffs[row, o]
                 shared_t_last[d, o] = share_t[row, o]
+
+
+@njit(cache=True)
+def _vandermonde(
+    d, o, t_last, hist_t, hist_p, hist_new, window, poly_degree, vander, weighted, active
+) -> None:
+    """For each track ``(d[e], o[e])``: its weighted powers 1, dt, dt^2 of the detections of the
+    last ``window`` seconds (dt from the newest; columns beyond its degree zero), the weighted
+    positions, and which coefficients its fit has (the degree capped by the distinct detection
+    times: repeats add no rank)."""
+    w = hist_t.shape[2]
+    for e in range(len(d)):
+        distinct = 0
+        for q in range(w):
+            dt = hist_t[d[e], o[e], q] - t_last[d[e], o[e]]
+            use = dt >= -window
+            distinct += use and hist_new[d[e], o[e], q]
+            weight = 1.0 if use else 0.0
+            dt = dt if use else 0.0
+            vander[e, q, 0], vander[e, q, 1], vander[e, q, 2] = weight, dt * weight, dt * dt * weight
+            for k in range(3):
+                weighted[e, q, k] = hist_p[d[e], o[e], q, k] * weight
+        degree = min(poly_degree, max(distinct, 1) - 1)
+        for a in range(3):
+            active[e, a] = a <= degree
+            if a > degree:
+                for q in range(w):
+                    vander[e, q, a] = 0.0
