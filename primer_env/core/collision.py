@@ -13,10 +13,11 @@ Two swept-box lists *conflict* when some pair of boxes overlaps in time (closed 
 inflation by ``margin`` per axis, in space. The test never misses a real overlap of the inflated
 centres (it may report false conflicts: it is conservative).
 
-The deconfliction keeps the boxes of every plan it has seen as rows of a :class:`PlanTable`, and
-tests rows with the compiled :func:`bounds_meet` (their bounding boxes, a cheap first test) and
-:func:`boxes_meet`; :func:`plan_boxes`, :func:`trajectory_boxes` and :func:`conflict` give the same
-boxes and test as :class:`SweptBoxes`, for use from Python.
+The deconfliction keeps the boxes of every plan it has seen as rows of arrays
+(:mod:`primer_env.core.plan_store`, written by :func:`write_row`) and tests rows with the compiled
+:func:`bounds_meet` (their bounding boxes, a cheap first test) and :func:`boxes_meet`;
+:func:`plan_boxes`, :func:`trajectory_boxes` and :func:`conflict` give the same boxes and test as
+:class:`SweptBoxes`, for use from Python.
 """
 
 from __future__ import annotations
@@ -73,53 +74,9 @@ def bezier_from_ctrl(pieces: int) -> FloatArray:
     return out
 
 
-class PlanTable:
-    """Plans (and trajectories) as rows of bounding boxes and swept boxes, for compiled tests.
-
-    Row ``r`` has ``bounds[r]`` ``(x_lo, y_lo, z_lo, x_hi, y_hi, z_hi)`` (the control points' box,
-    which holds the curve and its hover) and its swept boxes at ``span[r] = (first, count)`` of the
-    pool ``box_t`` (rows ``t_lo, t_hi``), ``box`` (rows ``lo, hi``); ``objects[r]`` is the plan or
-    trajectory itself.
-    """
-
-    def __init__(self, pieces: int = DEFAULT_PIECES) -> None:
-        self.bezier = bezier_from_ctrl(pieces)
-        self.objects: list[Plan | Trajectory] = []
-        self.bounds = np.zeros((64, 6))
-        self.span = np.zeros((64, 2), dtype=np.int64)
-        self.box_t = np.zeros((1024, 2))
-        self.box = np.zeros((1024, 6))
-        self._boxes = 0
-
-    def add(self, item: Plan | Trajectory) -> int:
-        """A new row for ``item``: a plan, each piece over its flown window, or a trajectory from
-        its start on; both with the hover after the end."""
-        pieces, starts = (item.pieces, item.switch_times) if isinstance(item, Plan) else ((item,), (-np.inf,))
-        row = len(self.objects)
-        if row == len(self.bounds):
-            self.bounds = np.concatenate([self.bounds, np.zeros_like(self.bounds)])
-            self.span = np.concatenate([self.span, np.zeros_like(self.span)])
-        most = len(pieces) * (len(self.bezier) + 1)
-        if self._boxes + most > len(self.box_t):
-            grow = max(most, len(self.box_t))
-            self.box_t = np.concatenate([self.box_t, np.zeros((grow, 2))])
-            self.box = np.concatenate([self.box, np.zeros((grow, 6))])
-        ctrl = np.array([p.pos_ctrl for p in pieces])
-        times = np.array([[p.t0, p.duration, start] for p, start in zip(pieces, starts, strict=True)])
-        args = (row, self._boxes, self.bounds, self.span, self.box_t, self.box)
-        self._boxes += write_row(self.bezier, ctrl, times, *args)
-        self.objects.append(item)
-        return row
-
-    def boxes(self, row: int) -> SweptBoxes:
-        first, count = self.span[row]
-        t, b = self.box_t[first : first + count], self.box[first : first + count]
-        return SweptBoxes(t[:, 0].copy(), t[:, 1].copy(), b[:, :3].copy(), b[:, 3:].copy())
-
-
 @njit(cache=True)
 def write_row(bezier, ctrl, times, row, first, bounds, span, box_t, box) -> int:
-    """Write row ``row`` of a :class:`PlanTable` (its boxes from pool index ``first``) for the
+    """Write row ``row`` (its bounding box, and its boxes from pool index ``first``) for the
     pieces ``ctrl`` ``(p, 10, 3)``; ``times[p]``: piece ``p``'s start, duration and the start of
     its flown window, which lasts until the next piece's. Returns the boxes written."""
     parts = bezier.shape[0]
@@ -232,14 +189,22 @@ def box_overlaps(drones, obstacles, reach, with_obstacles, hit) -> int:
 
 def trajectory_boxes(traj: Trajectory, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
     """Swept boxes of a trajectory over ``[t0, inf)`` (its hover tail included)."""
-    table = PlanTable(pieces)
-    return table.boxes(table.add(traj))
+    return _boxes((traj,), (-np.inf,), pieces)
 
 
 def plan_boxes(plan: Plan, pieces: int = DEFAULT_PIECES) -> SweptBoxes:
     """Swept boxes of a plan, each piece over its flown window (from its first switch time on)."""
-    table = PlanTable(pieces)
-    return table.boxes(table.add(plan))
+    return _boxes(plan.pieces, plan.switch_times, pieces)
+
+
+def _boxes(trajs: tuple[Trajectory, ...], starts: tuple[float, ...], pieces: int) -> SweptBoxes:
+    bezier = bezier_from_ctrl(pieces)
+    ctrl = np.array([p.pos_ctrl for p in trajs])
+    times = np.array([[p.t0, p.duration, start] for p, start in zip(trajs, starts, strict=True)])
+    most = len(trajs) * (len(bezier) + 1)
+    box_t, box = np.empty((most, 2)), np.empty((most, 6))
+    k = write_row(bezier, ctrl, times, 0, 0, np.empty((1, 6)), np.empty((1, 2), np.int64), box_t, box)
+    return SweptBoxes(box_t[:k, 0].copy(), box_t[:k, 1].copy(), box[:k, :3].copy(), box[:k, 3:].copy())
 
 
 def obstacle_boxes(
