@@ -192,10 +192,6 @@ class MessageBus:
         self._payloads.append((kind, payload))
         self.send(t, sender, KIND_OBJECT, seq, len(self._payloads) - 1, 0)
 
-    def payload(self, row: int) -> Any:
-        """The Python payload kept in row ``row`` of the payload table."""
-        return self._payloads[row][1]
-
     def message(self, t_sent: float, row: np.ndarray) -> Message:
         """The :class:`Message` of a delivered entry."""
         kind, payload = self._payloads[row[A]] if row[KIND] == KIND_OBJECT else ("int", (row[A], row[B]))

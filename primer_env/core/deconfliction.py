@@ -109,9 +109,6 @@ class Deconfliction:
         self._scratch_t = self._scratch = self._objects = np.zeros((0, 3))  # sized to the bus in run
 
     # -- per drone -----------------------------------------------------------------------------
-    def status(self, i: int) -> PlanStatus:
-        return PlanStatus(int(self.state[i, STATUS]))
-
     def busy(self, i: int) -> bool:
         """Whether drone ``i`` has a plan in flight (computing or delay-checking)."""
         return int(self.state[i, STATUS]) in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
@@ -354,6 +351,17 @@ def _set_status(i, status, steps, last_status, wait_until, backoff_steps, outcom
 
 
 @njit(cache=True)
+def _store(held, row) -> None:
+    """Keep a delivered trajectory message if it is newer than what its receiver holds from its
+    sender (messages overtake each other: the sequence number decides)."""
+    r, s = row[comm.RECEIVER], row[comm.SENDER]
+    if held[r, s, HELD_SEQ] < row[comm.SEQ]:
+        held[r, s, HELD_SEQ] = row[comm.SEQ]
+        held[r, s, HELD_COMMITTED] = row[comm.A]
+        held[r, s, HELD_CANDIDATE] = row[comm.B]
+
+
+@njit(cache=True)
 def _deliver(
     t, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints, b_state, b_next,
     delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t, scratch, outcomes, objects, count,
@@ -369,11 +377,7 @@ def _deliver(
             objects[count, 0], objects[count, 1], objects[count, 2] = r, row[comm.KIND], row[comm.A]
             count += 1
             continue
-        s = row[comm.SENDER]
-        if held[r, s, HELD_SEQ] < row[comm.SEQ]:
-            held[r, s, HELD_SEQ] = row[comm.SEQ]
-            held[r, s, HELD_COMMITTED] = row[comm.A]
-            held[r, s, HELD_CANDIDATE] = row[comm.B]
+        _store(held, row)
         if state[r, STATUS] == PlanStatus.DELAY_CHECK and _conflicts(
             state, margin, bounds, span, box_t, box, r, row[comm.A], row[comm.B]
         ):
@@ -441,15 +445,17 @@ def _run(
         due = tk + EVENT_TOL
         if t_next > due:
             continue
-        # Drone by drone, delivering in between: a zero-delay message sent by one drone is seen
-        # by the next one within the same simulation step.
-        for i in range(len(state)):
+        # Drone by drone, delivering in between (and once after the last): a zero-delay message
+        # sent by one drone is seen by the next one within the same simulation step.
+        for i in range(len(state) + 1):
             if b_next[0] <= due:
                 count = _deliver(
                     tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
                     b_state, b_next, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t,
                     scratch, outcomes, objects, count,
                 )  # fmt: skip
+            if i == len(state):
+                break
             status = state[i, STATUS]
             if status == PlanStatus.COMPUTING:
                 event = times[i, T_AVAIL]
@@ -464,12 +470,6 @@ def _run(
                 )  # fmt: skip
                 if result != _NONE:
                     _set_status(i, result, steps, last_status, wait_until, backoff_steps, outcomes, rng)
-        if b_next[0] <= due:
-            count = _deliver(
-                tk, times, state, held, margin, delta_max, bounds, span, box_t, box, b_times, b_ints,
-                b_state, b_next, delays, rng, steps, last_status, wait_until, backoff_steps, scratch_t,
-                scratch, outcomes, objects, count,
-            )  # fmt: skip
         t_next = _next_event(times, state, b_next)
     return count
 
@@ -479,9 +479,5 @@ def _deliver_all(held, b_times, b_ints, b_state, b_next, scratch_t, scratch) -> 
     """Store every pending trajectory message (the start announcements)."""
     due = comm.pop_due(b_times, b_ints, b_state, b_next, np.inf, scratch_t, scratch)
     for e in range(due):
-        row = scratch[e]
-        r, s = row[comm.RECEIVER], row[comm.SENDER]
-        if row[comm.KIND] == KIND_TRAJECTORY and held[r, s, HELD_SEQ] < row[comm.SEQ]:
-            held[r, s, HELD_SEQ] = row[comm.SEQ]
-            held[r, s, HELD_COMMITTED] = row[comm.A]
-            held[r, s, HELD_CANDIDATE] = row[comm.B]
+        if scratch[e, comm.KIND] == KIND_TRAJECTORY:
+            _store(held, scratch[e])
