@@ -40,7 +40,7 @@ from primer_env.core.kinematics import (
     YAW_ANY,
     substeps,
 )
-from primer_env.core.metrics import STALE_TRACK_AGE, VIOLATION_TOL, EpisodeMetrics
+from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_action
@@ -119,8 +119,7 @@ class Swarm:
         )
         self.camera = cfg.camera
         self.limits = cfg.limits
-        lim, tol = cfg.limits, 1.0 + VIOLATION_TOL
-        self._limits = np.array([lim.v * tol, lim.a * tol, lim.j * tol, lim.yaw_rate * tol])
+        self._limits = cfg.limits.tolerated()  # for the compiled kinematics
         self.metrics = EpisodeMetrics(self.n, self.goals, cfg.sim_dt, self.limits, CostWeights())
         # The per-step overlap test's constant.
         self._reach = np.concatenate(  # (n + m, 3): the centre gap per axis that overlaps

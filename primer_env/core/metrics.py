@@ -95,15 +95,17 @@ class DynamicLimits:
         return self.stacked_violations(np.stack([v, a, j]), yaw_rate)
 
     def stacked_violations(self, vaj: ArrayLike, yaw_rate: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`violations` of v, a and j stacked on a leading axis, ``(3, ..., 3)``.
-
-        One comparison for the three (the simulation has them stacked already).
-        """
+        """:meth:`violations` of v, a and j stacked on a leading axis, ``(3, ..., 3)``."""
         vaj = np.asarray(vaj)
+        limits = self.tolerated()
+        transl = (np.abs(vaj) > limits[:3].reshape(3, *[1] * (vaj.ndim - 1))).any(axis=(0, -1))
+        return transl, np.abs(np.asarray(yaw_rate)) > limits[3]
+
+    def tolerated(self) -> np.ndarray:
+        """The v, a, j and yaw-rate limits with the tolerance :data:`VIOLATION_TOL`: a sample
+        exceeds a limit when its magnitude is strictly above these."""
         tol = 1.0 + VIOLATION_TOL
-        limits = np.array([self.v * tol, self.a * tol, self.j * tol]).reshape(3, *[1] * (vaj.ndim - 1))
-        transl = (np.abs(vaj) > limits).any(axis=(0, -1))
-        return transl, np.abs(np.asarray(yaw_rate)) > self.yaw_rate * tol
+        return np.array([self.v * tol, self.a * tol, self.j * tol, self.yaw_rate * tol])
 
 
 class EpisodeMetrics:
