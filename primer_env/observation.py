@@ -23,6 +23,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from primer_env.core.bspline import BSpline
+from primer_env.core.perception import predict_track
 from primer_env.core.plan_store import sample_rows
 from primer_env.core.trajectory import (
     ACC_SCALE,
@@ -210,21 +211,12 @@ def fit_predictions(
     pos = np.empty((nt, 3))
     for i in range(n):
         for o in range(no):
-            shared = shared_t_last[i, o] > t_last[i, o]  # the newer of its own and a teammate's
-            rest = shared_t_last[i, o] if shared else t_last[i, o]
-            known = np.isfinite(rest) and t_now - rest <= forget_after
+            tracks = (t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate, pos)
+            known, age[i, o] = predict_track(i, o, t_now, t_a[i], times, *tracks)
             valid[i, o] = known
             if not known:
-                age[i, o] = 0.0
                 ctrl[i, o] = 0.0
                 continue
-            age[i, o] = t_now - rest
-            c = shared_coeffs[i, o] if shared else coeffs[i, o]
-            for f in range(nt):
-                dt = min(t_a[i] + times[f], rest + extrapolate) - rest
-                dt2 = dt * dt
-                for k in range(3):
-                    pos[f, k] = c[0, k] + dt * c[1, k] + dt2 * c[2, k]
             for q in range(fit.shape[0]):
                 for k in range(3):
                     total = 0.0

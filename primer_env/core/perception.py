@@ -243,17 +243,11 @@ class Perception:
             pos = self.obstacles.position(times.ravel()).reshape(nd, m, no, 3).transpose(0, 2, 1, 3)
             return np.ones((nd, no), dtype=bool), pos + np.asarray(frame_offset)[:, None, None, :]
         self.refit()
-        use_shared, t_last = self._resting_on()
-        coeffs = np.where(use_shared[..., None, None], self.shared_coeffs, self.coeffs)
-        known = np.isfinite(t_last) & (t_now - t_last <= self.cfg.forget_after)
-        safe_last = np.where(known, t_last, 0.0)
-        s = np.minimum(times[:, None, :], safe_last[..., None] + self.cfg.extrapolate)
-        powers = np.empty((*s.shape, 3))  # 1, dt, dt^2 (filled in place: cheaper than stacking)
-        powers[..., 0] = 1.0
-        dt = np.subtract(s, safe_last[..., None], out=powers[..., 1])  # (nd, no, m)
-        np.multiply(dt, dt, out=powers[..., 2])
-        pos = powers @ coeffs  # (nd, no, m, 3)
-        return known, np.where(known[..., None, None], pos, 0.0)
+        known, pos = np.zeros((nd, no), dtype=bool), np.zeros((nd, no, m, 3))
+        tracks = self.t_last, self.shared_t_last, self.coeffs, self.shared_coeffs
+        _predict_all(t_now, np.ascontiguousarray(times), *tracks, self.cfg.forget_after, self.cfg.extrapolate,
+                     known, pos)  # fmt: skip
+        return known, pos
 
     def predict(
         self, drone: int, t_now: float, times: ArrayLike, frame_offset: ArrayLike
@@ -267,6 +261,37 @@ class Perception:
         known, pos = self.predict_all(t_now, all_times, offsets)
         ids = np.nonzero(known[drone])[0]
         return ids, pos[drone, ids]
+
+
+@njit(cache=True)
+def predict_track(
+    d, o, t_now, offset, times, t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate, pos
+) -> tuple[bool, float]:
+    """Drone ``d``'s prediction of obstacle ``o`` at ``offset + times`` into ``pos`` ``(len(times), 3)``,
+    from the newer of its own fit and a teammate's shared one, held ``extrapolate`` s after that
+    detection; returns whether the drone knows the obstacle (heard of it at most ``forget_after``
+    s ago; ``pos`` is left alone otherwise) and the age of the detection."""
+    shared = shared_t_last[d, o] > t_last[d, o]
+    rest = shared_t_last[d, o] if shared else t_last[d, o]
+    if not (np.isfinite(rest) and t_now - rest <= forget_after):
+        return False, 0.0
+    c = shared_coeffs[d, o] if shared else coeffs[d, o]
+    for f in range(len(times)):
+        dt = min(offset + times[f], rest + extrapolate) - rest
+        dt2 = dt * dt
+        for k in range(3):
+            pos[f, k] = c[0, k] + dt * c[1, k] + dt2 * c[2, k]
+    return True, t_now - rest
+
+
+@njit(cache=True)
+def _predict_all(
+    t_now, times, t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate, known, pos
+):
+    for d in range(t_last.shape[0]):
+        for o in range(t_last.shape[1]):
+            args = (t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate, pos[d, o])
+            known[d, o] = predict_track(d, o, t_now, 0.0, times[d], *args)[0]
 
 
 @njit(cache=True)
