@@ -64,6 +64,17 @@ def fit_ctrl(samples: FloatArray) -> FloatArray:
 
 
 @njit(cache=True)
+def _fit_into(fit, samples, out) -> None:
+    """:func:`fit_ctrl` of one entry: ``out`` ``(10, 3)`` from ``samples`` ``(len(FIT_TIMES), 3)``."""
+    for c in range(fit.shape[0]):
+        for k in range(3):
+            total = 0.0
+            for s in range(fit.shape[1]):
+                total += fit[c, s] * samples[s, k]
+            out[c, k] = total
+
+
+@njit(cache=True)
 def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, valid, first) -> None:
     """The entries of the plans the drones hold: ``held`` ``(n, n)`` the plan row drone ``i``
     holds from drone ``j`` (-1: none), sampled at drone ``i``'s ``t_a[i] + times`` and fitted
@@ -104,12 +115,7 @@ def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, 
             slot = seen if seen < len(seen_t) else len(seen_t) - 1
             sampled[0, :] = t + times
             pos = sample_rows(table, timing, pieces, starts, count, np.array([row]), sampled, 1)
-            for c in range(NUM_POS_CTRL):
-                for k in range(3):
-                    v = 0.0
-                    for s in range(nt):
-                        v += fit[c, s] * pos[0, 0, s, k]
-                    seen_ctrl[slot, c, k] = v
+            _fit_into(fit, pos[0, 0, :, :3], seen_ctrl[slot])
             seen_t[slot] = t
             seen = min(seen + 1, len(seen_t))
         ctrl[i, first + j] = seen_ctrl[slot]
@@ -217,12 +223,7 @@ def fit_predictions(
             if not known:
                 ctrl[i, o] = 0.0
                 continue
-            for q in range(fit.shape[0]):
-                for k in range(3):
-                    total = 0.0
-                    for f in range(nt):
-                        total += fit[q, f] * pos[f, k]
-                    ctrl[i, o, q, k] = total
+            _fit_into(fit, pos, ctrl[i, o])
 
 
 def encode_slots(
