@@ -213,6 +213,8 @@ def submit_rows(
         if min(stop, t_a) >= t_decision:
             pieces[cand, k], starts[cand, k] = pieces[committed, p], start
             k += 1
+    if k + 1 > pieces.shape[1]:
+        raise ValueError("a candidate plan would hold more than MAX_PIECES pieces still flown")
     pieces[cand, k], starts[cand, k] = c, t_a
     count[cand] = k + 1
     _write_boxes(bezier, ctrl, timing, pieces, starts, count, cand, used, bounds, span, box_t, box)

@@ -119,3 +119,20 @@ def test_a_rows_boxes_come_in_time_order() -> None:
         ends = _boxes(store, row)[:, :2]
         assert (np.diff(ends, axis=0) >= 0).all()
         assert (ends[:, 0] <= ends[:, 1]).all()
+
+
+def test_a_candidate_of_too_many_pieces_still_flown_is_refused() -> None:
+    rng = np.random.default_rng(5)
+    plan = Plan.single(_traj(rng, 0.0))
+    for k in range(MAX_PIECES - 1):  # MAX_PIECES pieces, all still flown after t = 0
+        plan = plan.then(_traj(rng, 0.1 * (k + 1)), 0.1 * (k + 1), 0.0)
+    store = PlanStore()
+    row = store.add(plan)
+    store.reserve(1, 2)
+    state = plan.raw_samples(np.array([2.0]))[:, 0]
+    with pytest.raises(ValueError, match="more than MAX_PIECES"):
+        submit_rows(
+            np.zeros(22), state, 2.0, 0.0, row, store.bezier, table_matrix(), START_POS, START_YAW,
+            store.table, store.ctrl, store.yaw, store.timing, store.pieces, store.starts, store.count,
+            store.used, store.bounds, store.span, store.box_t, store.box,
+        )  # fmt: skip
