@@ -11,7 +11,7 @@ from gymnasium.utils import EzPickle, seeding
 from pettingzoo import ParallelEnv
 
 from primer_env.config import EnvConfig
-from primer_env.core.trajectory import ACTION_DIM, validate_action
+from primer_env.core.trajectory import ACTION_DIM, validate_actions
 from primer_env.observation import observation_space
 from primer_env.scenarios import SCENARIOS, counts
 from primer_env.simulation import StepResult, Swarm
@@ -181,7 +181,9 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise ValueError(f"actions has unknown agent(s) {unknown}; accepted: {self.agents}")
-        checked = {a: validate_action(act, f"actions[{a!r}]") for a, act in actions.items()}
+        checked = dict(
+            zip(actions, validate_actions(list(actions.values()), "actions", list(actions)), strict=True)
+        )
         acting = {a: act for a, act in checked.items() if swarm.due[self._index[a]]}
         if cfg.latency_mode == "measured":
             # Checked before any submit, so that a rejected step changes nothing and can be retried.
@@ -257,21 +259,29 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
 
     def _infos(self, result: StepResult | None) -> dict[str, dict[str, float]]:
         swarm = self.swarm
-        due, lookahead = swarm.due, swarm.t_a - swarm.t
+        # Columns as lists of Python floats first: one conversion per column, not per entry.
+        due, status = swarm.due.astype(float).tolist(), swarm.last_status.astype(float).tolist()
+        arrived, compute = swarm.arrived.astype(float).tolist(), swarm.last_compute_time.tolist()
+        lookahead, t = (swarm.t_a - swarm.t).tolist(), float(swarm.t)
+        if result is None:
+            fov = collision = transl = yaw = [0.0] * swarm.n
+        else:
+            outcomes = (result.in_fov_count, result.collision, result.transl_violation, result.yaw_violation)
+            fov, collision, transl, yaw = (x.astype(float).tolist() for x in outcomes)
         out = {}
         for agent in self.agents:
             i = self._index[agent]
             out[agent] = {
-                "decision_due": float(due[i]),
-                "plan_status": float(swarm.last_status[i]),
-                "in_fov": float(result.in_fov_count[i]) if result else 0.0,
-                "collision": float(result.collision[i]) if result else 0.0,
-                "transl_violation": float(result.transl_violation[i]) if result else 0.0,
-                "yaw_violation": float(result.yaw_violation[i]) if result else 0.0,
-                "compute_time": float(swarm.last_compute_time[i]),
-                "arrived": float(swarm.arrived[i]),
-                "lookahead": float(lookahead[i]),
-                "sim_time": float(swarm.t),
+                "decision_due": due[i],
+                "plan_status": status[i],
+                "in_fov": fov[i],
+                "collision": collision[i],
+                "transl_violation": transl[i],
+                "yaw_violation": yaw[i],
+                "compute_time": compute[i],
+                "arrived": arrived[i],
+                "lookahead": lookahead[i],
+                "sim_time": t,
             }
         return out
 
@@ -284,7 +294,8 @@ class UAVSwarmEnv(ParallelEnv, EzPickle):
             + cfg.reward_violation * r.violation_frac
             + cfg.reward_fov * r.fov_frac
         )
-        return {a: float(total[self._index[a]]) for a in self.agents}
+        per_drone = total.tolist()
+        return {a: per_drone[self._index[a]] for a in self.agents}
 
 
 def _slots(name: str, requested: int | None, needed: int) -> int:

@@ -43,7 +43,7 @@ from primer_env.core.kinematics import (
 from primer_env.core.metrics import STALE_TRACK_AGE, EpisodeMetrics
 from primer_env.core.perception import KIND_SHARE, Perception, PerceptionConfig
 from primer_env.core.plan_store import sample_rows
-from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_action
+from primer_env.core.trajectory import NUM_POS_CTRL, FlatState, Plan, Trajectory, validate_actions
 from primer_env.observation import (
     FIT_TIMES,
     encode_own,
@@ -226,7 +226,9 @@ class Swarm:
         if taken.any():
             at_a, _, t_a = self._ctx_arrays
             idx = np.asarray(drones, dtype=np.int64)[taken]
-            acts = np.array([validate_action(a) for a, ok in zip(actions, taken, strict=True) if ok])
+            acts = validate_actions(
+                [a for a, ok in zip(actions, taken, strict=True) if ok], "actions", idx.tolist()
+            )
             lat = np.asarray(latencies, float)[taken]
             states = np.ascontiguousarray(at_a[:, idx].transpose(1, 0, 2))
             self.decon.submit_actions(idx, acts, states, np.ascontiguousarray(t_a[idx]), self.t + lat, self.t)
@@ -353,8 +355,8 @@ class Swarm:
             backoff_steps=self.cfg.backoff_steps,
         )
         for status, count in zip(OUTCOMES, outcomes.tolist(), strict=True):
-            for _ in range(count):
-                self.metrics.record_outcome(_OUTCOMES[status])
+            if count:
+                self.metrics.record_outcome(_OUTCOMES[status], count)
         shares = shares[shares[:, 1] == KIND_SHARE]
         if len(shares):
             self.perception.receive_shares(shares[:, 0], shares[:, 2])

@@ -52,6 +52,11 @@ from primer_env.core.trajectory import START_POS, START_YAW, Plan, Trajectory, t
 #: one substep late, and a plan committing at the end of a step would cost its drone a step.
 EVENT_TOL = 1e-9
 
+#: The plan store's first room, in rows per drone: compaction runs when the store is full and at
+#: most a quarter of it is alive, so the room sets how often it runs (a drone writes two rows a
+#: cycle and keeps a few alive); 64 rows make it every few dozen steps, for a few MB at 32 drones.
+STORE_ROWS_PER_DRONE = 64
+
 FloatArray = NDArray[np.float64]
 
 
@@ -95,7 +100,7 @@ class Deconfliction:
         self.bus = bus
         self.delta_max = bus.delta_max
         self.enabled = enabled
-        self.store = PlanStore()
+        self.store = PlanStore(rows=STORE_ROWS_PER_DRONE * num_drones)
         self.times = np.full((num_drones, 3), np.inf)
         self.state = np.full((num_drones, 6), _NONE, dtype=np.int64)
         self.state[:, STATUS] = PlanStatus.NONE

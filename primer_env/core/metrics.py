@@ -203,9 +203,10 @@ class EpisodeMetrics:
     def record_compute_time(self, seconds: float) -> None:
         self.compute_times.append(float(seconds))
 
-    def record_outcome(self, outcome: str) -> None:
-        """Count a finished replanning cycle: ``"committed"``, ``"reverted"`` or ``"late"``."""
-        self.outcomes[outcome] += 1
+    def record_outcome(self, outcome: str, count: int = 1) -> None:
+        """Count ``count`` finished replanning cycles of one outcome: ``"committed"``,
+        ``"reverted"`` or ``"late"``."""
+        self.outcomes[outcome] += count
 
     def record_arrival(self, drone: int, t: float) -> None:
         if np.isnan(self.arrival[drone]):

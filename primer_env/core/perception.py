@@ -137,20 +137,16 @@ class Perception:
         """
         if self.oracle:
             return
-        seen = np.asarray(seen, bool)
+        seen = np.ascontiguousarray(seen, bool)
         times = np.atleast_1d(np.asarray(t, float))
-        measured = np.asarray(measured)
-        w = self.cfg.max_samples
-        for k in np.nonzero(seen.any(axis=(1, 2)))[0]:  # frames with detections, in time order
-            d, o = np.nonzero(seen[k])
-            h = self.head[d, o]
-            # A repeated time adds no rank to the fit; remember which samples bring a new one.
-            self.hist_new[d, o, h] = times[k] != self.t_last[d, o]
-            self.hist_t[d, o, h] = times[k]
-            self.hist_p[d, o, h] = measured[k, d, o]
-            self.head[d, o] = (h + 1) % w
-            self.t_last[d, o] = times[k]
-            self._dirty[d, o] = True
+        measured = np.ascontiguousarray(measured, float)
+        if seen.ndim != 3 or seen.shape[1:] != self.t_last.shape or len(times) != len(seen):
+            raise ValueError(f"seen must be (len(t), drones, obstacles) = ({len(times)}, "
+                             f"{', '.join(map(str, self.t_last.shape))}), got {seen.shape}")  # fmt: skip
+        if measured.shape != (*seen.shape, 3):
+            raise ValueError(f"measured must be {(*seen.shape, 3)}, got {measured.shape}")
+        _record(times, seen, measured, self.head, self.hist_t, self.hist_p, self.hist_new, self.t_last,
+                self._dirty)  # fmt: skip
 
     def refit(self) -> None:
         """Least-squares fits of every track with new detections, by batched normal equations.
@@ -292,6 +288,25 @@ def _predict_all(
         for o in range(t_last.shape[1]):
             args = (t_last, shared_t_last, coeffs, shared_coeffs, forget_after, extrapolate, pos[d, o])
             known[d, o] = predict_track(d, o, t_now, 0.0, times[d], *args)[0]
+
+
+@njit(cache=True)
+def _record(times, seen, measured, head, hist_t, hist_p, hist_new, t_last, dirty) -> None:
+    """:meth:`Perception.detect`'s ring-buffer writes, frame by frame in time order."""
+    w = hist_t.shape[2]
+    for k in range(seen.shape[0]):
+        for d in range(seen.shape[1]):
+            for o in range(seen.shape[2]):
+                if not seen[k, d, o]:
+                    continue
+                h = head[d, o]
+                # A repeated time adds no rank to the fit; remember which samples bring a new one.
+                hist_new[d, o, h] = times[k] != t_last[d, o]
+                hist_t[d, o, h] = times[k]
+                hist_p[d, o, h] = measured[k, d, o]
+                head[d, o] = (h + 1) % w
+                t_last[d, o] = times[k]
+                dirty[d, o] = True
 
 
 @njit(cache=True)

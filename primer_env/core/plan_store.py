@@ -37,7 +37,8 @@ _BOXES_PER_PIECE = NUM_SEG * DEFAULT_PIECES + 1
 
 
 class PlanStore:
-    """The rows and pieces of one episode (see the module docstring).
+    """The rows and pieces of one episode (see the module docstring), with room for ``rows``
+    rows at first (the arrays grow as needed).
 
     Pieces: ``table`` ``(C, NUM_SEG, 4, 16)``, ``ctrl`` ``(C, 10, 3)``, ``yaw`` ``(C, 9)``,
     ``timing`` ``(C, 2)`` (start, duration). Rows: ``pieces`` ``(R, MAX_PIECES)`` and ``starts``
@@ -45,19 +46,22 @@ class PlanStore:
     the box pool ``box_t`` ``(B, 2)``, ``box`` ``(B, 6)``.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, rows: int = 64) -> None:
+        if rows < 1:
+            raise ValueError(f"rows must be >= 1, got {rows}")
+        pieces, boxes = max(1, rows // 2), 16 * rows  # a submit writes one piece and two rows
         self.bezier = bezier_from_ctrl(DEFAULT_PIECES)
-        self.table = np.zeros((64, NUM_SEG, 4, 16))
-        self.ctrl = np.zeros((64, NUM_POS_CTRL, 3))
-        self.yaw = np.zeros((64, NUM_YAW_CTRL))
-        self.timing = np.zeros((64, 2))
-        self.pieces = np.zeros((64, MAX_PIECES), dtype=np.int64)
-        self.starts = np.zeros((64, MAX_PIECES))
-        self.count = np.zeros(64, dtype=np.int64)
-        self.bounds = np.zeros((64, 6))
-        self.span = np.zeros((64, 2), dtype=np.int64)
-        self.box_t = np.zeros((1024, 2))
-        self.box = np.zeros((1024, 6))
+        self.table = np.zeros((pieces, NUM_SEG, 4, 16))
+        self.ctrl = np.zeros((pieces, NUM_POS_CTRL, 3))
+        self.yaw = np.zeros((pieces, NUM_YAW_CTRL))
+        self.timing = np.zeros((pieces, 2))
+        self.pieces = np.zeros((rows, MAX_PIECES), dtype=np.int64)
+        self.starts = np.zeros((rows, MAX_PIECES))
+        self.count = np.zeros(rows, dtype=np.int64)
+        self.bounds = np.zeros((rows, 6))
+        self.span = np.zeros((rows, 2), dtype=np.int64)
+        self.box_t = np.zeros((boxes, 2))
+        self.box = np.zeros((boxes, 6))
         self.used = np.zeros(3, dtype=np.int64)  # pieces, rows, boxes written
         self._objects: dict[int, Plan] = {}
 

@@ -23,7 +23,9 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -246,6 +248,27 @@ def validate_action(action: ArrayLike, name: str = "action") -> FloatArray:
     if np.any(np.abs(arr) > 1.0 + _ACTION_TOL):
         raise ValueError(f"{name} entries must lie in [-1, 1], got min {arr.min():.4g} max {arr.max():.4g}")
     return arr
+
+
+def validate_actions(
+    actions: Sequence[ArrayLike], name: str = "actions", labels: Sequence[Any] | None = None
+) -> FloatArray:
+    """:func:`validate_action` of each entry, stacked ``(k, 22)``: one check of the stack when
+    every entry is valid, else the first bad entry's error, named ``name[label]`` (``labels``:
+    the entries' labels, their positions by default)."""
+    try:
+        arr = np.array(actions, dtype=float)
+    except (TypeError, ValueError):  # entries of other shapes: named one by one below
+        arr = None
+    if (
+        arr is not None
+        and arr.shape == (len(actions), ACTION_DIM)
+        and np.abs(arr).max(initial=0.0) <= 1.0 + _ACTION_TOL
+    ):
+        return arr
+    labels = range(len(actions)) if labels is None else labels
+    checked = [validate_action(a, f"{name}[{label!r}]") for a, label in zip(actions, labels, strict=True)]
+    return np.array(checked, dtype=float).reshape(len(actions), ACTION_DIM)
 
 
 @dataclass(frozen=True, eq=False)

@@ -69,6 +69,13 @@ def test_a_submitted_plan_commits_after_its_latency_and_the_drone_flies_it_to_th
     assert swarm.arrived[0] and not swarm.due[0]  # an arrived drone plans no more
 
 
+def test_a_bad_action_among_several_is_named_by_its_drone_and_nothing_is_submitted():
+    swarm = _swarm(_scene([[0.0, 0.0, 1.0], [0.0, 2.0, 1.0], [0.0, 4.0, 1.0]], [[3.0, 0.0, 1.0]] * 3))
+    with pytest.raises(ValueError, match=r"actions\[2\] entries must lie in \[-1, 1\]"):
+        swarm.submit_all([0, 2], [np.zeros(22), np.full(22, 2.0)], [0.05, 0.05], [None, None])
+    assert swarm.due.all() and swarm.last_status.tolist() == [int(PlanStatus.NONE)] * 3
+
+
 def test_a_plan_available_after_its_replanning_point_is_discarded_as_late():
     swarm = _swarm(_scene([[0.0, 0.0, 1.0]], [[3.0, 0.0, 1.0]]))
     obs = swarm.observe_all(4, 4)

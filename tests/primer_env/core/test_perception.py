@@ -265,3 +265,11 @@ def test_ages_at_a_steps_samples_count_only_the_detections_made_by_then():
 def test_invalid_config_names_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         PerceptionConfig(**{field: value})
+
+
+def test_detections_of_other_shapes_are_refused_by_name():
+    perc = _tracking(num_drones=2, num_obstacles=2)
+    with pytest.raises(ValueError, match="seen must be"):
+        perc.detect([0.1], np.zeros((1, 3, 2), bool), np.zeros((1, 3, 2, 3)))
+    with pytest.raises(ValueError, match="measured must be"):
+        perc.detect([0.1], np.zeros((1, 2, 2), bool), np.zeros((1, 2, 2)))

@@ -136,3 +136,14 @@ def test_a_candidate_of_too_many_pieces_still_flown_is_refused() -> None:
             store.table, store.ctrl, store.yaw, store.timing, store.pieces, store.starts, store.count,
             store.used, store.bounds, store.span, store.box_t, store.box,
         )  # fmt: skip
+
+
+def test_a_store_grows_past_its_first_room_and_refuses_none() -> None:
+    rng = np.random.default_rng(6)
+    with pytest.raises(ValueError, match="rows must be >= 1"):
+        PlanStore(rows=0)
+    store, plans = PlanStore(rows=1), [_plan(rng) for _ in range(5)]
+    rows = [store.add(plan) for plan in plans]
+    assert rows == list(range(5)) and len(store.count) >= 5
+    for row, plan in zip(rows, plans, strict=True):
+        assert store.count[row] == len(plan.pieces)

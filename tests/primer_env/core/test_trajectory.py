@@ -25,6 +25,7 @@ from primer_env.core.trajectory import (
     action_from_duration,
     duration_from_action,
     validate_action,
+    validate_actions,
 )
 
 SETTINGS = settings(max_examples=40, deadline=None)
@@ -166,6 +167,15 @@ def test_validate_action_rejects(bad, match):
         validate_action(bad)
     with pytest.raises(ValueError, match=match):
         Trajectory.from_action(bad, FlatState.at_rest(np.zeros(3)), 0.0)
+    # Stacked with valid ones, the bad entry is the one named, by its label.
+    with pytest.raises(ValueError, match=r"actions\['drone_2'\] .*" + match):
+        validate_actions([np.zeros(ACTION_DIM), bad], "actions", ["drone_1", "drone_2"])
+
+
+def test_validate_actions_stacks_valid_entries():
+    rows = [np.full(ACTION_DIM, 0.5), np.r_[np.ones(11), -np.ones(11)].tolist()]
+    np.testing.assert_array_equal(validate_actions(rows), np.array(rows))
+    assert validate_actions([]).shape == (0, ACTION_DIM)
 
 
 def test_validate_action_names_the_argument_and_accepts_bounds():
