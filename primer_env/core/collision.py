@@ -122,12 +122,12 @@ def write_row(bezier, ctrl, times, row, first, bounds, span, box_t, box) -> int:
 @njit(cache=True)
 def bounds_meet(bounds, a, b, margin) -> bool:
     """Whether rows ``a`` and ``b`` have bounding boxes within ``margin`` on every axis."""
-    for k in range(3):
-        if not (
-            bounds[a, k] - margin[k] <= bounds[b, k + 3] and bounds[b, k] <= bounds[a, k + 3] + margin[k]
-        ):
-            return False
-    return True
+    # Without branches: one basic block, so that the reference counts of the arguments can be
+    # pruned where the test is inlined (it runs for every pair of plans the deconfliction tests).
+    x = (bounds[a, 0] - margin[0] <= bounds[b, 3]) & (bounds[b, 0] <= bounds[a, 3] + margin[0])
+    y = (bounds[a, 1] - margin[1] <= bounds[b, 4]) & (bounds[b, 1] <= bounds[a, 4] + margin[1])
+    z = (bounds[a, 2] - margin[2] <= bounds[b, 5]) & (bounds[b, 2] <= bounds[a, 5] + margin[2])
+    return x & y & z
 
 
 @njit(cache=True)

@@ -43,15 +43,13 @@ class Message(NamedTuple):
 
 
 @njit(cache=True)
-def _next_delay(state: np.ndarray, delays: np.ndarray, delta_max: float, rng: np.random.Generator) -> float:
-    if state[USED] == len(delays):
-        if delta_max > 0.0:
-            delays[:] = rng.uniform(0.0, delta_max, len(delays))
-        else:
-            delays[:] = 0.0
-        state[USED] = 0
-    state[USED] += 1
-    return delays[state[USED] - 1]
+def _refill(delays: np.ndarray, delta_max: float, rng: np.random.Generator) -> None:
+    """The next block of delays (a call of its own: passing the generator to a function costs
+    reference counting, which a call per message would pay for every message)."""
+    if delta_max > 0.0:
+        delays[:] = rng.uniform(0.0, delta_max, len(delays))
+    else:
+        delays[:] = 0.0
 
 
 @njit(cache=True)
@@ -71,22 +69,24 @@ def send(
     b: int,
 ) -> None:
     """Broadcast at ``t`` to every node but ``sender`` (the arrays need room for them)."""
+    # The counters live in locals during the loop (writes through ``state`` would be reloaded
+    # at every use).
+    size, sent, used, first = state[SIZE], state[SENT], state[USED], earliest[0]
     for r in range(state[NODES]):
         if r == sender:
             continue
-        i = state[SIZE]
-        times[i, 0] = t + _next_delay(state, delays, delta_max, rng)
-        times[i, 1] = t
-        ints[i, COUNTER] = state[SENT]
-        ints[i, RECEIVER] = r
-        ints[i, SENDER] = sender
-        ints[i, KIND] = kind
-        ints[i, SEQ] = seq
-        ints[i, A] = a
-        ints[i, B] = b
-        earliest[0] = min(earliest[0], times[i, 0])
-        state[SENT] += 1
-        state[SIZE] += 1
+        if used == len(delays):
+            _refill(delays, delta_max, rng)
+            used = 0
+        arrival = t + delays[used]
+        used += 1
+        times[size, 0], times[size, 1] = arrival, t
+        ints[size, COUNTER], ints[size, RECEIVER], ints[size, SENDER] = sent, r, sender
+        ints[size, KIND], ints[size, SEQ], ints[size, A], ints[size, B] = kind, seq, a, b
+        first = min(first, arrival)
+        sent += 1
+        size += 1
+    state[SIZE], state[SENT], state[USED], earliest[0] = size, sent, used, first
 
 
 @njit(cache=True)
@@ -100,23 +100,29 @@ def pop_due(
         return 0
     # One pass: the due entries out, the rest moved down in order (the pending entries stay in
     # send order, so a stable sort by arrival gives the ties in send order).
+    # Rows are copied value by value: a row view costs reference counting, which would dominate
+    # a loop this short.
     due, kept, nxt = 0, 0, np.inf
+    width = ints.shape[1]
     for i in range(state[SIZE]):
         if times[i, 0] <= t:
-            out_t[due] = times[i]
-            out[due] = ints[i]
+            out_t[due, 0], out_t[due, 1] = times[i, 0], times[i, 1]
+            for c in range(width):
+                out[due, c] = ints[i, c]
             due += 1
         else:
             if kept != i:
-                times[kept] = times[i]
-                ints[kept] = ints[i]
+                times[kept, 0], times[kept, 1] = times[i, 0], times[i, 1]
+                for c in range(width):
+                    ints[kept, c] = ints[i, c]
             nxt = min(nxt, times[kept, 0])
             kept += 1
     state[SIZE] = kept
     earliest[0] = nxt
-    order = np.argsort(out_t[:due, 0], kind="mergesort")
-    sorted_t, sorted_ints = out_t[:due][order], out[:due][order]
-    out_t[:due], out[:due] = sorted_t, sorted_ints
+    if due > 1:
+        order = np.argsort(out_t[:due, 0], kind="mergesort")
+        sorted_t, sorted_ints = out_t[:due][order], out[:due][order]
+        out_t[:due], out[:due] = sorted_t, sorted_ints
     return due
 
 

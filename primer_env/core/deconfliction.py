@@ -293,19 +293,6 @@ OUTCOMES = (PlanStatus.COMMITTED, PlanStatus.CONFLICT, PlanStatus.LATE)
 
 # -- the compiled cycle ------------------------------------------------------------------------
 @njit(cache=True)
-def _conflicts(state, margin, bounds, span, box_t, box, i, committed, candidate) -> bool:
-    """Whether drone ``i``'s new trajectory conflicts with either plan of a message."""
-    check = state[i, CHECK]
-    for plan in (committed, candidate):
-        if plan < 0:
-            continue
-        state[i, TESTS] += 1
-        if bounds_meet(bounds, check, plan, margin) and boxes_meet(span, box_t, box, check, plan, margin):
-            return True
-    return False
-
-
-@njit(cache=True)
 def _finish(times, state, i, status) -> int:
     state[i, STATUS] = status
     state[i, CANDIDATE] = _NONE
@@ -356,14 +343,14 @@ def _set_status(i, status, steps, last_status, wait_until, backoff_steps, outcom
 
 
 @njit(cache=True)
-def _store(held, row) -> None:
-    """Keep a delivered trajectory message if it is newer than what its receiver holds from its
-    sender (messages overtake each other: the sequence number decides)."""
-    r, s = row[comm.RECEIVER], row[comm.SENDER]
-    if held[r, s, HELD_SEQ] < row[comm.SEQ]:
-        held[r, s, HELD_SEQ] = row[comm.SEQ]
-        held[r, s, HELD_COMMITTED] = row[comm.A]
-        held[r, s, HELD_CANDIDATE] = row[comm.B]
+def _store(held, entries, e) -> None:
+    """Keep delivered trajectory message ``entries[e]`` if it is newer than what its receiver
+    holds from its sender (messages overtake each other: the sequence number decides)."""
+    r, s, seq = entries[e, comm.RECEIVER], entries[e, comm.SENDER], entries[e, comm.SEQ]
+    if held[r, s, HELD_SEQ] < seq:
+        held[r, s, HELD_SEQ] = seq
+        held[r, s, HELD_COMMITTED] = entries[e, comm.A]
+        held[r, s, HELD_CANDIDATE] = entries[e, comm.B]
 
 
 @njit(cache=True)
@@ -376,16 +363,27 @@ def _deliver(
     # with the next delivery, as it would with one drone object per message.
     due = comm.pop_due(b_times, b_ints, b_state, b_next, t + EVENT_TOL, scratch_t, scratch)
     for e in range(due):
-        row = scratch[e]
-        r = row[comm.RECEIVER]
-        if row[comm.KIND] != KIND_TRAJECTORY:
-            objects[count, 0], objects[count, 1], objects[count, 2] = r, row[comm.KIND], row[comm.A]
+        r, kind = scratch[e, comm.RECEIVER], scratch[e, comm.KIND]
+        if kind != KIND_TRAJECTORY:
+            objects[count, 0], objects[count, 1], objects[count, 2] = r, kind, scratch[e, comm.A]
             count += 1
             continue
-        _store(held, row)
-        if state[r, STATUS] == PlanStatus.DELAY_CHECK and _conflicts(
-            state, margin, bounds, span, box_t, box, r, row[comm.A], row[comm.B]
-        ):
+        # _store's test, written out (a call with arrays costs reference counting per message).
+        s, seq = scratch[e, comm.SENDER], scratch[e, comm.SEQ]
+        if held[r, s, HELD_SEQ] < seq:
+            held[r, s, HELD_SEQ] = seq
+            held[r, s, HELD_COMMITTED] = scratch[e, comm.A]
+            held[r, s, HELD_CANDIDATE] = scratch[e, comm.B]
+        if state[r, STATUS] != PlanStatus.DELAY_CHECK:
+            continue
+        check, hit = state[r, CHECK], False
+        for plan in (scratch[e, comm.A], scratch[e, comm.B]):  # the message's plans, as in _advance
+            if plan >= 0 and not hit:
+                state[r, TESTS] += 1
+                hit = bounds_meet(bounds, check, plan, margin) and boxes_meet(
+                    span, box_t, box, check, plan, margin
+                )
+        if hit:
             _finish(times, state, r, PlanStatus.CONFLICT)
             _broadcast(times, state, r, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
             _set_status(r, PlanStatus.CONFLICT, steps, last_status, wait_until, backoff_steps, outcomes, rng)
@@ -406,20 +404,20 @@ def _advance(
             _finish(times, state, i, PlanStatus.COMMITTED)
             _broadcast(times, state, i, t, _NONE, b_times, b_ints, b_state, b_next, delays, delta_max, rng)
             return PlanStatus.COMMITTED
-        # The check: the new part against every plan the drone holds.
+        # The check: the new part against every plan the drone holds (the tests are written out
+        # here and in _deliver: a call with arrays costs reference counting per test).
+        check = state[i, CHECK]
         for s in range(len(state)):
-            if held[i, s, HELD_SEQ] >= 0 and _conflicts(
-                state,
-                margin,
-                bounds,
-                span,
-                box_t,
-                box,
-                i,
-                held[i, s, HELD_COMMITTED],
-                held[i, s, HELD_CANDIDATE],
-            ):
-                return _finish(times, state, i, PlanStatus.CONFLICT)
+            if held[i, s, HELD_SEQ] < 0:
+                continue
+            for plan in (held[i, s, HELD_COMMITTED], held[i, s, HELD_CANDIDATE]):
+                if plan < 0:
+                    continue
+                state[i, TESTS] += 1
+                if bounds_meet(bounds, check, plan, margin) and boxes_meet(
+                    span, box_t, box, check, plan, margin
+                ):
+                    return _finish(times, state, i, PlanStatus.CONFLICT)
         state[i, STATUS] = PlanStatus.DELAY_CHECK
         times[i, T_COMMIT] = t + delta_max
         _broadcast(
@@ -485,4 +483,4 @@ def _deliver_all(held, b_times, b_ints, b_state, b_next, scratch_t, scratch) -> 
     due = comm.pop_due(b_times, b_ints, b_state, b_next, np.inf, scratch_t, scratch)
     for e in range(due):
         if scratch[e, comm.KIND] == KIND_TRAJECTORY:
-            _store(held, scratch[e])
+            _store(held, scratch, e)
