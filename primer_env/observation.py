@@ -118,7 +118,9 @@ def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, 
             _fit_into(fit, pos[0, 0, :, :3], seen_ctrl[slot])
             seen_t[slot] = t
             seen = min(seen + 1, len(seen_t))
-        ctrl[i, first + j] = seen_ctrl[slot]
+        for a in range(NUM_POS_CTRL):  # value by value: row views cost reference counting
+            for k in range(3):
+                ctrl[i, first + j, a, k] = seen_ctrl[slot, a, k]
         valid[i, first + j] = True
 
 
