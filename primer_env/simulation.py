@@ -129,6 +129,8 @@ class Swarm:
         self._free_walk = np.zeros((self.n, 3))
         self._walk_sigma = cfg.loc_error_sigma * np.sqrt(cfg.sim_dt)  # per simulation step
         self.true_pos = scenario.starts.copy()
+        self._goal_dist = self._goal_distance()
+        self._substep_numbers = np.arange(1, cfg.substeps + 1)
         self.rot = attitude_from_flat(np.zeros((self.n, 3)), scenario.start_yaw)
         self.arrived = np.zeros(self.n, dtype=bool)
         self.last_latency = np.full(self.n, cfg.compute_latency)
@@ -193,7 +195,7 @@ class Swarm:
         if samples is None:
             times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
             samples = self._sample_committed(times)
-        due = np.array([self.decision_due(i) for i in range(self.n)], dtype=bool)
+        due = ~self.decon.busy_mask() & ~self.arrived & (self.steps >= self.wait_until)  # decision_due
         at_a = samples[:, np.arange(self.n), due.astype(np.int64)]  # (4, n, 4): the state at A
         # Array views of the contexts, for the batched observation and the infos.
         self._ctx_arrays = (at_a, due, self.t + lookahead * due)
@@ -261,9 +263,9 @@ class Swarm:
         cfg = self.cfg
         k = cfg.substeps
         # Times from integer counters: no drift of the sim clock over long episodes.
-        ts = (self.steps * k + np.arange(1, k + 1)) * cfg.sim_dt
+        ts = (self.steps * k + self._substep_numbers) * cfg.sim_dt
         self._run_events(ts)
-        dist_before = self._goal_distance()
+        dist_before = self._goal_dist
 
         # The next replanning points A are sampled in the same batch (the last column).
         times = np.empty((self.n, k + 1))
@@ -315,11 +317,12 @@ class Swarm:
         self.t = float(ts[-1])
         self.steps += 1
         self.true_pos = true_pos[-1]
+        self._goal_dist = self._goal_distance()  # the next step's distance before
         self.rot = rot[(k - 1) * n :]
         self._share_tracks()
         self._prepare_contexts(raw_all[:, :, k - 1 :], lookahead)
         return StepResult(
-            progress=dist_before - self._goal_distance(),
+            progress=dist_before - self._goal_dist,
             arrived_now=arrived_now,
             collision=collision,
             violation_frac=summary[:, VIOLATING] / k,
@@ -366,7 +369,7 @@ class Swarm:
             return
         # Camera frames come at detection_rate; metrics still use every simulation step.
         every = round(1.0 / (self.cfg.detection_rate * self.cfg.sim_dt))
-        frame = (self.steps * self.cfg.substeps + np.arange(1, len(ts) + 1)) % every == 0
+        frame = (self.steps * self.cfg.substeps + self._substep_numbers) % every == 0
         seen = seen & frame[:, None, None]
         if not seen.any():
             return

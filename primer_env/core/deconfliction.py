@@ -73,6 +73,8 @@ class PlanStatus(IntEnum):
     ABANDONED = 7  #: dropped in flight: the drone arrived on its committed plan meanwhile
 
 
+_COMPUTING, _DELAY_CHECK = int(PlanStatus.COMPUTING), int(PlanStatus.DELAY_CHECK)  # as plain ints for NumPy
+
 #: ``kind`` of a trajectory message on the bus: columns ``a``, ``b`` hold the committed and the
 #: candidate plan's table rows (``-1``: no candidate).
 KIND_TRAJECTORY = 1
@@ -117,6 +119,11 @@ class Deconfliction:
     def busy(self, i: int) -> bool:
         """Whether drone ``i`` has a plan in flight (computing or delay-checking)."""
         return int(self.state[i, STATUS]) in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
+
+    def busy_mask(self) -> NDArray[np.bool_]:
+        """:meth:`busy` of every drone, as an array."""
+        status = self.state[:, STATUS]
+        return (status == _COMPUTING) | (status == _DELAY_CHECK)
 
     def committed(self, i: int) -> Plan:
         return self.store.plan(int(self.state[i, COMMITTED]))
