@@ -75,11 +75,12 @@ def _fit_into(fit, samples, out) -> None:
 
 
 @njit(cache=True)
-def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, valid, first) -> None:
+def fit_held(seq, held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, valid, first) -> None:
     """The entries of the plans the drones hold: ``held`` ``(n, n)`` the plan row drone ``i``
-    holds from drone ``j`` (-1: none), sampled at drone ``i``'s ``t_a[i] + times`` and fitted
-    (``fit``: :func:`fit_matrix`) into ``ctrl[i, first + j]``, ``valid[i, first + j]``. Drones
-    mostly share A and hold the same plans: each (plan, A) pair is sampled and fitted once."""
+    holds from drone ``j`` where ``seq[i, j] >= 0`` (else none), sampled at drone ``i``'s
+    ``t_a[i] + times`` and fitted (``fit``: :func:`fit_matrix`) into ``ctrl[i, first + j]``,
+    ``valid[i, first + j]``. Drones mostly share A and hold the same plans: each (plan, A) pair
+    is sampled and fitted once."""
     n = held.shape[0]
     users_i = np.empty(n * n, dtype=np.int64)
     users_j = np.empty(n * n, dtype=np.int64)
@@ -87,7 +88,7 @@ def fit_held(held, t_a, fit, times, table, timing, pieces, starts, count, ctrl, 
     e = 0
     for i in range(n):
         for j in range(n):
-            if held[i, j] >= 0:
+            if seq[i, j] >= 0:
                 users_i[e], users_j[e] = i, j
                 keys[e] = held[i, j]
                 e += 1

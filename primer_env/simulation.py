@@ -224,10 +224,11 @@ class Swarm:
         taken."""
         if len(set(drones)) != len(drones):
             raise ValueError(f"drones must be distinct, got {list(drones)}")
-        taken = np.array([bool(self.due[i]) and not self.decon.busy(i) for i in drones], dtype=bool)
+        which = np.asarray(drones, dtype=np.int64)
+        taken = self.due[which] & ~self.decon.busy_mask()[which]
         if taken.any():
             at_a, _, t_a = self._ctx_arrays
-            idx = np.asarray(drones, dtype=np.int64)[taken]
+            idx = which[taken]
             acts = validate_actions(
                 [a for a, ok in zip(actions, taken, strict=True) if ok], "actions", idx.tolist()
             )
@@ -439,10 +440,9 @@ class Swarm:
             settings = perc.cfg.forget_after, perc.cfg.extrapolate
             fit_predictions(self.t, t_a, FIT_TIMES, fit_matrix(), *tracks, *settings, ctrl, valid, age)
         # The others' committed plans as each drone holds them, at its own A.
-        store, held = self.decon.store, self.decon.held[:, :, HELD_COMMITTED]
-        rows = np.where(self.decon.held[:, :, HELD_SEQ] >= 0, held, -1)
-        fit_held(rows, t_a, fit_matrix(), FIT_TIMES, store.table, store.timing, store.pieces, store.starts,
-                 store.count, ctrl, valid, m)  # fmt: skip
+        store, held = self.decon.store, self.decon.held
+        fit_held(held[:, :, HELD_SEQ], held[:, :, HELD_COMMITTED], t_a, fit_matrix(), FIT_TIMES, store.table,
+                 store.timing, store.pieces, store.starts, store.count, ctrl, valid, m)  # fmt: skip
         rot = yaw_rotations(yaw)  # every drone's frame f, shared by the encoders
         groups = [(m, max_obstacles, "obstacles"), (n, max_agents, "agents")]
         (obstacles, obstacles_mask), (agent_slots, agents_mask) = encode_slot_groups(

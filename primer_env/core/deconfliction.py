@@ -172,8 +172,9 @@ class Deconfliction:
         """:meth:`submit` for several drones at once, from valid ``actions`` ``(k, 22)`` and each
         drone's state at A (``states``: the raw samples ``(k, 4, 4)`` there); the trajectories and
         candidates are built in the store by one compiled call, without Python objects."""
-        for i in drones.tolist():
-            self._check_idle(i)
+        busy = self.busy_mask()[drones]
+        if busy.any():
+            self._check_idle(int(drones[np.argmax(busy)]))
         store = self.store
         if store.used[1] + 2 * len(drones) > len(store.count):
             self._compact()
@@ -265,8 +266,9 @@ class Deconfliction:
         )  # fmt: skip
         spent = time.perf_counter() - started
         tests = self.state[:, TESTS] - tests_before
-        if tests.sum():
-            self.check_seconds += spent * tests / tests.sum()
+        total = int(tests.sum())
+        if total:
+            self.check_seconds += tests * (spent / total)
         return outcomes, objects[:count].copy()
 
     def abandon(self, i: int, t: float) -> PlanStatus | None:

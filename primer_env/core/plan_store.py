@@ -68,7 +68,7 @@ class PlanStore:
     # -- capacity --------------------------------------------------------------------------
     def reserve(self, pieces: int, rows: int) -> None:
         """Room for ``pieces`` more pieces and ``rows`` more rows of up to MAX_PIECES pieces."""
-        c, r, b = (int(x) for x in self.used)
+        c, r, b = self.used.tolist()
         if c + pieces > len(self.table):
             size = max(c + pieces, 2 * len(self.table))
             for name in ("table", "ctrl", "yaw", "timing"):
