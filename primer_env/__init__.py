@@ -11,7 +11,10 @@ from __future__ import annotations
 from typing import Any
 
 from primer_env.config import EnvConfig
+from primer_env.core import kernel_cache
 from primer_env.env import UAVSwarmEnv
+
+kernel_cache.refresh()  # before any kernel runs: drop cached kernels compiled from other sources
 
 raw_env = UAVSwarmEnv
 
