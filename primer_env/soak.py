@@ -1,7 +1,7 @@
 """Long-run robustness check: many short random-action episodes, every output checked, RSS tracked.
 
     python -m primer_env.soak [--episodes 10000] [--seed 0] [--every 500] [--out PATH.json]
-                              [--max-time 6.0] [--warmup 6] [--no-progress]
+                              [--max-time 6.0] [--warmup 6] [--no-progress] [--plot PATH.png]
 
 Episode ``s`` (seeds ``--seed .. --seed + episodes - 1``) draws its settings from ``s`` alone: the
 scenario and perception mode cycle with the seed (``position_exchange``, ``random``,
@@ -391,6 +391,30 @@ def format_summary(s: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def plot_rss(summary: dict[str, Any], path: str | Path) -> None:
+    """The RSS checkpoints against episodes, with their least-squares line, as an image at
+    ``path`` (matplotlib, imported here: the soak itself needs no plotting)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    episodes, rss = np.array(summary["rss_checkpoints"], float).T
+    fig, ax = plt.subplots(figsize=(6.4, 3.2))
+    ax.plot(episodes, rss, "o-", ms=3, label="RSS after gc")
+    slope = summary["rss_slope_mb_per_1000_episodes"]
+    if slope is not None and len(episodes) > 1:
+        line = np.polyval(np.polyfit(episodes, rss, 1), episodes)
+        ax.plot(episodes, line, "--", label=f"least squares: {slope:+.3f} MB / 1000 episodes")
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("RSS [MB]")
+    ax.set_title(f"soak: {summary['episodes']:,} episodes, {summary['exceptions']} exceptions")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=10000)
@@ -402,6 +426,7 @@ def main(argv: list[str] | None = None) -> int:
         "--warmup", type=int, default=DEFAULT_WARMUP, help="episodes before the first RSS sample"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--plot", default=None, help="also draw the RSS against episodes here (PNG)")
     args = parser.parse_args(argv)
     if args.episodes < 1:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
@@ -422,6 +447,9 @@ def main(argv: list[str] | None = None) -> int:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(summary, indent=1) + "\n")
         print(f"wrote {out}")
+    if args.plot is not None:
+        plot_rss(summary, args.plot)
+        print(f"wrote {args.plot}")
     return 0 if summary["ok"] else 1
 
 

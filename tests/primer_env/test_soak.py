@@ -35,11 +35,13 @@ def _assert_clean(summary: dict, episodes: int) -> None:
 def test_cli_tiny_soak_exits_zero_and_writes_every_field(tmp_path: Path) -> None:
     out = tmp_path / "sub" / "soak.json"
     cmd = [sys.executable, "-m", "primer_env.soak", "--episodes", "30", "--every", "10", "--max-time", "1.0",
-           "--warmup", "1", "--no-progress", "--out", str(out)]  # fmt: skip
+           "--warmup", "1", "--no-progress", "--out", str(out), "--plot", str(tmp_path / "rss.png"),
+           ]  # fmt: skip
     res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout + res.stderr
     assert "soak OK" in res.stdout and "steps/s=" in res.stdout and "slope=" in res.stdout
     _assert_clean(json.loads(out.read_text()), 30)
+    assert (tmp_path / "rss.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_function_tiny_soak_covers_the_settings_spread() -> None:
