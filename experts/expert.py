@@ -181,6 +181,10 @@ class Expert:
             params = nlp.pack_params(
                 scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed, **fixed
             )
+            if not nlp.relaxation_feasible(params):  # PARM: its fixed planes leave no room
+                statuses.append("infeasible")
+                messages.append("Infeasible_Linear_Relaxation")
+                continue
             try:
                 sol = self._worker.run(lambda x0=x0, params=params: nlp.solve(x0, params), deadline)
             except DeadlineExceeded:

@@ -66,6 +66,9 @@ _STATUS = {
     "Maximum_WallTime_Exceeded": "timeout",
 }
 _CORNERS = np.array(list(product((-1.0, 1.0), repeat=3)))
+#: How far the linear relaxation loosens each bound: twice IPOPT's default constraint tolerance
+#: (1e-4), so that no point IPOPT could call optimal lies outside the relaxation.
+RELAXATION_SLACK = 2e-4
 
 
 def _derivative_matrices(degree: int) -> dict[int, FloatArray]:
@@ -276,8 +279,10 @@ class TrajectoryNLP:
             "ipopt.mu_strategy": "adaptive",
             "error_on_fail": False,
         }
-        self.solver = ca.nlpsol(cfg.variant, "ipopt", {"x": x, "p": p, "f": cost, "g": ca.vertcat(*g)}, opts)
+        g_all = ca.vertcat(*g)
+        self.solver = ca.nlpsol(cfg.variant, "ipopt", {"x": x, "p": p, "f": cost, "g": g_all}, opts)
         self.num_g = len(lbg)
+        self._relaxation = None if self.star else _LinearRelaxation(g_all, x, p, self.lbg, self.ubg)
         # Evaluators of the cost terms (tests and the FOV comparison use them).
         self.cost_terms = ca.Function("terms", [x, p], [jerk, yaw_acc, final, total_t, fov])
 
@@ -309,6 +314,13 @@ class TrajectoryNLP:
             )
         return out
 
+    def relaxation_feasible(self, params: FloatArray) -> bool:
+        """Whether the constraints that are linear in the decision variables can all hold (within
+        IPOPT's constraint tolerance, and some); ``False`` proves the problem infeasible, and
+        :meth:`solve` need not run. PARM only (its planes and ``T`` are data, so the planes'
+        constraints are linear); PARM* always answers ``True``."""
+        return self._relaxation is None or self._relaxation.feasible(params)
+
     def solve(self, x0: FloatArray, params: FloatArray) -> Solution:
         started = time.perf_counter()
         out = self.solver(x0=x0, p=params, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
@@ -330,3 +342,29 @@ class TrajectoryNLP:
         if not (np.all(np.isfinite(x)) and np.isfinite(cost)):
             status = "error"
         return Solution(x, cost, status, ret, int(stats.get("iter_count", -1)), seconds)
+
+
+class _LinearRelaxation:
+    """The rows of ``g`` that are linear in ``x`` as an LP feasibility problem (HiGHS), each bound
+    loosened by :data:`RELAXATION_SLACK`. Its feasible set contains the NLP's, so an infeasible
+    LP proves the NLP infeasible: PARM's guesses whose fixed planes leave no room for a
+    trajectory are refused in about a millisecond, where IPOPT takes 30-250 iterations to say so.
+    """
+
+    def __init__(self, g: ca.SX, x: ca.SX, p: ca.SX, lbg: FloatArray, ubg: FloatArray) -> None:
+        rows = [r for r in range(g.numel()) if ca.is_linear(g[r], x)]
+        lin = g[rows]
+        self._coefficients = ca.Function(
+            "linear_rows", [p], [ca.jacobian(lin, x), ca.substitute(lin, x, ca.DM.zeros(x.numel()))]
+        )
+        self._lbg, self._ubg = lbg[rows] - RELAXATION_SLACK, ubg[rows] + RELAXATION_SLACK
+        self._zero = ca.DM.zeros(x.numel())
+        shape = {"a": ca.jacobian(lin, x).sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
+        quiet = {"print_time": False, "error_on_fail": False, "highs": {"output_flag": False}}
+        self._lp = ca.conic("relaxation", "highs", shape, quiet)
+
+    def feasible(self, params: FloatArray) -> bool:
+        a, b = self._coefficients(params)
+        offset = np.asarray(b).ravel()
+        self._lp(a=a, g=self._zero, lba=self._lbg - offset, uba=self._ubg - offset)
+        return bool(self._lp.stats()["success"])

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from experts.config import ExpertConfig
-from experts.nlp import NUM_FREE, TrajectoryNLP
+from experts.nlp import NUM_FREE, PIECES, TrajectoryNLP
 from primer_env.core.trajectory import T_MAX, T_MIN
 
 GOAL = np.array([3.0, 1.0, 0.0])
@@ -83,3 +83,14 @@ def test_parm_keeps_the_total_time_it_is_given():
     assert sol.status == "optimal", sol.return_status
     _, _, _, total_t, _ = (float(v) for v in parm.cost_terms(sol.x, _params(parm, **fixed)))
     assert total_t == pytest.approx(4.0)
+
+
+def test_parm_refuses_planes_that_leave_no_room_before_ipopt_runs(star):
+    parm = TrajectoryNLP(ExpertConfig(variant="parm"), 1, 0)
+    room = np.tile([0.0, 0.0, -1.0, -10.0], PIECES)  # every Bernstein point at z >= -9
+    none = np.tile([0.0, 0.0, 1.0, 10.0], PIECES)  # z <= -11, yet the trajectory starts at z = 0
+    free, blocked = (_params(parm, slots=1, total_time=3.0, planes=planes) for planes in (room, none))
+    assert parm.relaxation_feasible(free) and parm.solve(_x0(parm), free).status == "optimal"
+    assert not parm.relaxation_feasible(blocked)
+    assert parm.solve(_x0(parm), blocked).status == "infeasible"  # what IPOPT finds, in far longer
+    assert star.relaxation_feasible(_params(star, slots=1))  # PARM*'s planes are variables: no LP
