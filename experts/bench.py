@@ -38,7 +38,15 @@ from primer_env.baseline import straight_to_goal  # noqa: E402
 
 ENVS = {"1 agent + 2 obst": 1, "3 agents + 2 obst": 3}
 PLANNERS = [("PARM", "parm", 1), ("PARM", "parm", 6), ("PARM*", "parm_star", 1), ("PARM*", "parm_star", 6)]
-TARGET_MS = {"parm": 50.0, "parm_star": 150.0}
+#: Median solve-time targets (ms) per (variant, trajectories, env); the others have none.
+TARGET_MS = {
+    ("parm", 1, "1 agent + 2 obst"): 40.0,
+    ("parm", 1, "3 agents + 2 obst"): 40.0,
+    ("parm_star", 1, "1 agent + 2 obst"): 100.0,
+    ("parm_star", 1, "3 agents + 2 obst"): 200.0,
+    ("parm_star", 6, "1 agent + 2 obst"): 400.0,
+    ("parm_star", 6, "3 agents + 2 obst"): 400.0,
+}
 
 
 def make_scenes(num_drones: int, count: int) -> list[dict]:
@@ -144,10 +152,10 @@ def to_markdown(solves: list[dict], flights: list[dict], scenes: int) -> str:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in solves:
-        target = TARGET_MS[r["variant"]]
+        target = TARGET_MS.get((r["variant"], r["trajs"], r["env"]))
         verdict = (
             ""
-            if r["trajs"] > 1
+            if target is None
             else (f"<= {target:.0f} ms: " + ("met" if r["median_ms"] <= target else "**missed**"))
         )
         st = ", ".join(f"{k} {v}" for k, v in r["statuses"].items() if v)
