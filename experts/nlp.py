@@ -367,4 +367,5 @@ class _LinearRelaxation:
         a, b = self._coefficients(params)
         offset = np.asarray(b).ravel()
         self._lp(a=a, g=self._zero, lba=self._lbg - offset, uba=self._ubg - offset)
-        return bool(self._lp.stats()["success"])
+        # Only a proof of infeasibility refuses the guess; any other trouble leaves it to IPOPT.
+        return "nfeasible" not in str(self._lp.stats().get("return_status", ""))
