@@ -69,6 +69,8 @@ _CORNERS = np.array(list(product((-1.0, 1.0), repeat=3)))
 #: How far the linear relaxation loosens each bound: twice IPOPT's default constraint tolerance
 #: (1e-4), so that no point IPOPT could call optimal lies outside the relaxation.
 RELAXATION_SLACK = 2e-4
+#: Directions of the octagon around a disc constraint (pairs of parallel sides).
+_OCTAGON = ((1.0, 0.0), (0.0, 1.0), (np.sqrt(0.5), np.sqrt(0.5)), (np.sqrt(0.5), -np.sqrt(0.5)))
 
 
 def _derivative_matrices(degree: int) -> dict[int, FloatArray]:
@@ -178,6 +180,9 @@ class TrajectoryNLP:
         yc = [[sum(myaw[j, k, m] * y[j + m] for m in range(3)) for k in range(3)] for j in range(NUM_SEG)]
 
         g, lbg, ubg = [], [], []
+        # Linear constraints implied by the nonlinear ones (each disc lies in its circumscribed
+        # octagon, the sphere in its cube): they tighten PARM's linear relaxation, not the NLP.
+        implied: list[tuple[ca.SX, float, float]] = []
 
         def bound(values: list, limit: float) -> None:
             # Frame f is rotated by the drone's (unobserved) yaw, so a per-axis world limit is
@@ -187,6 +192,8 @@ class TrajectoryNLP:
                 g.extend([vec[0] ** 2 + vec[1] ** 2, vec[2]])
                 lbg.extend([-np.inf, -limit])
                 ubg.extend([limit**2, limit])
+                for cx, cy in _OCTAGON:
+                    implied.append((cx * vec[0] + cy * vec[1], -limit, limit))
 
         # Dynamic limits on the control points of the derivative splines (their convex hulls
         # contain the derivatives): velocity (9), acceleration (8), jerk (7), yaw rate (8).
@@ -206,6 +213,7 @@ class TrajectoryNLP:
             g.append(ca.sumsqr(q[i]))
             lbg.append(-np.inf)
             ubg.append(cfg.planning_radius**2)
+            implied.extend((q[i][k], -cfg.planning_radius, cfg.planning_radius) for k in range(3))
 
         # Separating planes: one per (slot, segment), and one per slot for the hover at the end
         # point from T to the end of the prediction horizon (the env flies it until the next plan).
@@ -282,7 +290,7 @@ class TrajectoryNLP:
         g_all = ca.vertcat(*g)
         self.solver = ca.nlpsol(cfg.variant, "ipopt", {"x": x, "p": p, "f": cost, "g": g_all}, opts)
         self.num_g = len(lbg)
-        self._relaxation = None if self.star else _LinearRelaxation(g_all, x, p, self.lbg, self.ubg)
+        self._relaxation = None if self.star else _LinearRelaxation(g_all, x, p, self.lbg, self.ubg, implied)
         # Evaluators of the cost terms (tests and the FOV comparison use them).
         self.cost_terms = ca.Function("terms", [x, p], [jerk, yaw_acc, final, total_t, fov])
 
@@ -345,19 +353,26 @@ class TrajectoryNLP:
 
 
 class _LinearRelaxation:
-    """The rows of ``g`` that are linear in ``x`` as an LP feasibility problem (HiGHS), each bound
+    """The rows of ``g`` that are linear in ``x``, and the ``implied`` linear bounds (``(expr, lo,
+    hi)``, each implied by a nonlinear row), as an LP feasibility problem (HiGHS), each bound
     loosened by :data:`RELAXATION_SLACK`. Its feasible set contains the NLP's, so an infeasible
     LP proves the NLP infeasible: PARM's guesses whose fixed planes leave no room for a
     trajectory are refused in about a millisecond, where IPOPT takes 30-250 iterations to say so.
     """
 
-    def __init__(self, g: ca.SX, x: ca.SX, p: ca.SX, lbg: FloatArray, ubg: FloatArray) -> None:
+    def __init__(
+        self, g: ca.SX, x: ca.SX, p: ca.SX, lbg: FloatArray, ubg: FloatArray,
+        implied: list[tuple[ca.SX, float, float]] = (),
+    ) -> None:  # fmt: skip
         rows = [r for r in range(g.numel()) if ca.is_linear(g[r], x)]
-        lin = g[rows]
+        extra = [(e, lo, hi) for e, lo, hi in implied if ca.is_linear(e, x)]
+        lin = ca.vertcat(g[rows], *[e for e, _, _ in extra])
         self._coefficients = ca.Function(
             "linear_rows", [p], [ca.jacobian(lin, x), ca.substitute(lin, x, ca.DM.zeros(x.numel()))]
         )
-        self._lbg, self._ubg = lbg[rows] - RELAXATION_SLACK, ubg[rows] + RELAXATION_SLACK
+        lower = np.concatenate([lbg[rows], [lo for _, lo, _ in extra]])
+        upper = np.concatenate([ubg[rows], [hi for _, _, hi in extra]])
+        self._lbg, self._ubg = lower - RELAXATION_SLACK, upper + RELAXATION_SLACK
         self._zero = ca.DM.zeros(x.numel())
         shape = {"a": ca.jacobian(lin, x).sparsity(), "h": ca.Sparsity(x.numel(), x.numel())}
         quiet = {"print_time": False, "error_on_fail": False, "highs": {"output_flag": False}}
