@@ -105,16 +105,18 @@ def record(path: str | Path, scenes: int) -> None:
 def compare(path: str | Path, states: int | None = None) -> list[CaseResult]:
     """Label the recorded states of ``path`` (the first ``states`` of each case) with today's
     code and compare them with the recorded labels."""
-    data = np.load(path)
+    with np.load(path) as npz:  # each entry read once (an NpzFile decompresses on every access)
+        data = {key: npz[key] for key in npz.files}
     results = []
     for c, name in enumerate(data["cases"].tolist()):
         variant, trajs = data[f"{c}/config"].tolist()
-        count = len(data[f"{c}/cost"]) if states is None else min(states, len(data[f"{c}/cost"]))
+        costs, statuses = data[f"{c}/cost"], data[f"{c}/status"].tolist()
+        count = len(costs) if states is None else min(states, len(costs))
         observations = [{key: data[f"{c}/{key}"][s] for key in OBS_KEYS} for s in range(count)]
         labels = _label_all(expert_for(variant, int(trajs)), observations, name)
         within, worse, excess = 0, [], 0.0
         for s, lab in enumerate(labels):
-            ref_cost, ref_status = float(data[f"{c}/cost"][s]), str(data[f"{c}/status"][s])
+            ref_cost, ref_status = float(costs[s]), statuses[s]
             if STATUS_RANK[lab.status] > STATUS_RANK[ref_status]:
                 worse.append(s)
                 continue

@@ -167,7 +167,11 @@ class Swarm:
         return self._ctx_arrays[2]
 
     def decision_due(self, i: int) -> bool:
-        return not self.decon.busy(i) and not self.arrived[i] and self.steps >= self.wait_until[i]
+        return bool(self._due_now()[i])
+
+    def _due_now(self) -> NDArray[np.bool_]:
+        """Which drones may plan now: none in flight, not arrived, past their backoff."""
+        return ~self.decon.busy_mask() & ~self.arrived & (self.steps >= self.wait_until)
 
     def _lookaheads(self) -> FloatArray:
         """How far ahead of a decision each drone's replanning point A lies (whole sim steps)."""
@@ -195,7 +199,7 @@ class Swarm:
         if samples is None:
             times = self.t + np.stack([np.zeros(self.n), lookahead], axis=1)
             samples = self._sample_committed(times)
-        due = ~self.decon.busy_mask() & ~self.arrived & (self.steps >= self.wait_until)  # decision_due
+        due = self._due_now()
         at_a = samples[:, np.arange(self.n), due.astype(np.int64)]  # (4, n, 4): the state at A
         # Array views of the contexts, for the batched observation and the infos.
         self._ctx_arrays = (at_a, due, self.t + lookahead * due)

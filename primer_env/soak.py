@@ -403,7 +403,7 @@ def plot_rss(summary: dict[str, Any], path: str | Path) -> None:
     fig, ax = plt.subplots(figsize=(6.4, 3.2))
     ax.plot(episodes, rss, "o-", ms=3, label="RSS after gc")
     slope = summary["rss_slope_mb_per_1000_episodes"]
-    if slope is not None and len(episodes) > 1:
+    if slope is not None:  # (None: under two checkpoints to fit)
         line = np.polyval(np.polyfit(episodes, rss, 1), episodes)
         ax.plot(episodes, line, "--", label=f"least squares: {slope:+.3f} MB / 1000 episodes")
     ax.set_xlabel("episodes")

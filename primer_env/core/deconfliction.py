@@ -118,7 +118,7 @@ class Deconfliction:
     # -- per drone -----------------------------------------------------------------------------
     def busy(self, i: int) -> bool:
         """Whether drone ``i`` has a plan in flight (computing or delay-checking)."""
-        return int(self.state[i, STATUS]) in (PlanStatus.COMPUTING, PlanStatus.DELAY_CHECK)
+        return bool(self.busy_mask()[i])
 
     def busy_mask(self) -> NDArray[np.bool_]:
         """:meth:`busy` of every drone, as an array."""

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib
-import sys
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -49,7 +48,7 @@ def kernels(modules: Iterable[str] = KERNEL_MODULES) -> list[Dispatcher]:
     """The cached compiled functions defined in ``modules``."""
     found = []
     for name in modules:
-        for obj in vars(sys.modules.get(name) or importlib.import_module(name)).values():
+        for obj in vars(importlib.import_module(name)).values():
             if (
                 isinstance(obj, Dispatcher)
                 and obj.py_func.__module__ == name
