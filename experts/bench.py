@@ -5,15 +5,16 @@
 *Solves*: for each environment (1 agent + 2 obstacles, 3 agents + 2 obstacles, the paper's
 position exchange on a 3.0 m circle, oracle prediction) ``--scenes`` seeded scenes are made by
 flying the straight-to-goal baseline a random 0-20 steps; drone 0's observation is then labeled by
-PARM and PARM* with 1 and 6 trajectories. Reported: median and p90 solve time (the whole
-``Expert.solve`` call, after one warm-up solve per problem shape that builds the NLP), the
-optimal rate, and the median cost of the best trajectory. Every configuration sees the same scenes.
+PARM and PARM* with 1 trajectory, and with 6 both in one process and with two solve processes
+(:mod:`experts.solve_pool`). Reported: median and p90 solve time (the whole ``Expert.solve``
+call, after warm-up solves that build the NLP of the shape), the optimal rate, and the median cost
+of the best trajectory. Every configuration sees the same scenes.
 
 *Flights*: PARM* (1 trajectory) drives the drone(s) with measured compute latency, deconfliction
 on and perfect prediction, over ``--flights`` seeds of the single-trefoil scene and the 1 agent + 2
 obstacle exchange: success count, FOV rate and travel time.
 
-Runs on one core (BLAS threads pinned). A benchmark, not a test.
+BLAS threads are pinned to one per process. A benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -37,15 +38,25 @@ from primer_env import parallel_env  # noqa: E402
 from primer_env.baseline import straight_to_goal  # noqa: E402
 
 ENVS = {"1 agent + 2 obst": 1, "3 agents + 2 obst": 3}
-PLANNERS = [("PARM", "parm", 1), ("PARM", "parm", 6), ("PARM*", "parm_star", 1), ("PARM*", "parm_star", 6)]
-#: Median solve-time targets (ms) per (variant, trajectories, env); the others have none.
+#: (name, variant, trajectories, solve processes): 6 trajectories on one core and on two.
+PLANNERS = [
+    ("PARM", "parm", 1, 1),
+    ("PARM", "parm", 6, 1),
+    ("PARM", "parm", 6, 2),
+    ("PARM*", "parm_star", 1, 1),
+    ("PARM*", "parm_star", 6, 1),
+    ("PARM*", "parm_star", 6, 2),
+]
+#: Median solve-time targets (ms) per (variant, trajectories, processes, env); the others have
+#: none. One trajectory on one core (how labeling runs, one label per core); six with both cores
+#: of a 2-core machine.
 TARGET_MS = {
-    ("parm", 1, "1 agent + 2 obst"): 40.0,
-    ("parm", 1, "3 agents + 2 obst"): 40.0,
-    ("parm_star", 1, "1 agent + 2 obst"): 100.0,
-    ("parm_star", 1, "3 agents + 2 obst"): 200.0,
-    ("parm_star", 6, "1 agent + 2 obst"): 400.0,
-    ("parm_star", 6, "3 agents + 2 obst"): 400.0,
+    ("parm", 1, 1, "1 agent + 2 obst"): 40.0,
+    ("parm", 1, 1, "3 agents + 2 obst"): 40.0,
+    ("parm_star", 1, 1, "1 agent + 2 obst"): 100.0,
+    ("parm_star", 1, 1, "3 agents + 2 obst"): 200.0,
+    ("parm_star", 6, 2, "1 agent + 2 obst"): 400.0,
+    ("parm_star", 6, 2, "3 agents + 2 obst"): 400.0,
 }
 
 
@@ -75,12 +86,13 @@ def make_scenes(num_drones: int, count: int) -> list[dict]:
 def bench_solves(scenes: dict[str, list[dict]]) -> list[dict]:
     rows = []
     for env_name, obs_list in scenes.items():
-        for name, variant, trajs in PLANNERS:
-            expert = Expert(ExpertConfig(variant=variant, num_trajs=trajs))
-            expert.solve(obs_list[0])  # warm-up: builds the NLP of this shape
-            labels = [
-                expert.solve(o) for o in tqdm(obs_list, desc=f"{env_name} {name} x{trajs}", leave=False)
-            ]
+        for name, variant, trajs, processes in PLANNERS:
+            expert = Expert(ExpertConfig(variant=variant, num_trajs=trajs, solve_processes=processes))
+            expert.solve(obs_list[0])  # warm-up: builds the NLP of this shape (in every process)
+            expert.solve(obs_list[-1])
+            desc = f"{env_name} {name} x{trajs} ({processes} proc)"
+            labels = [expert.solve(o) for o in tqdm(obs_list, desc=desc, leave=False)]
+            expert.close()
             times = np.array([lab.solve_time for lab in labels]) * 1e3
             costs = [lab.costs[0] for lab in labels if lab.ok]
             rows.append(
@@ -89,6 +101,7 @@ def bench_solves(scenes: dict[str, list[dict]]) -> list[dict]:
                     "planner": name,
                     "variant": variant,
                     "trajs": trajs,
+                    "processes": processes,
                     "median_ms": float(np.median(times)),
                     "p90_ms": float(np.percentile(times, 90)),
                     "optimal": float(np.mean([lab.status == "optimal" for lab in labels])),
@@ -144,15 +157,18 @@ def to_markdown(solves: list[dict], flights: list[dict], scenes: int) -> str:
     lines = [
         "# Expert benchmark",
         "",
-        f"`python -m experts.bench --scenes {scenes}`, one core of a {os.cpu_count()}-core machine,",
+        f"`python -m experts.bench --scenes {scenes}` on a {os.cpu_count()}-core machine,",
         f"{time.strftime('%Y-%m-%d')}. Solve time is the whole `Expert.solve` call (guess ranking,",
-        "all IPOPT runs, conversion), after one warm-up solve per problem shape.",
+        "all IPOPT runs, conversion), after warm-up solves that build the NLP of each shape. *procs*:",
+        "the processes solving guesses (`ExpertConfig.solve_processes`; 1: this one, on one core);",
+        "the labels do not depend on it.",
         "",
-        "| env | planner | trajs | median [ms] | p90 [ms] | optimal [%] | statuses | median cost | target |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| env | planner | trajs | procs | median [ms] | p90 [ms] | optimal [%] | statuses | median cost "
+        "| target |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in solves:
-        target = TARGET_MS.get((r["variant"], r["trajs"], r["env"]))
+        target = TARGET_MS.get((r["variant"], r["trajs"], r["processes"], r["env"]))
         verdict = (
             ""
             if target is None
@@ -160,7 +176,8 @@ def to_markdown(solves: list[dict], flights: list[dict], scenes: int) -> str:
         )
         st = ", ".join(f"{k} {v}" for k, v in r["statuses"].items() if v)
         lines.append(
-            f"| {r['env']} | {r['planner']} | {r['trajs']} | {r['median_ms']:.1f} | {r['p90_ms']:.1f} "
+            f"| {r['env']} | {r['planner']} | {r['trajs']} | {r['processes']} | {r['median_ms']:.1f} "
+            f"| {r['p90_ms']:.1f} "
             f"| {100 * r['optimal']:.0f} | {st} | {r['cost']:.1f} | {verdict} |"
         )
     lines += ["", f"NLP build time per shape: up to {max(r['build_s'] for r in solves):.1f} s (once).", ""]

@@ -80,6 +80,10 @@ class ExpertConfig:
             deadline the call returns what it has, or status ``timeout``. 10 s: a solve takes
             0.05-1 s, the build of the largest shapes of the paper's scenes about 5 s.
         tol: IPOPT's convergence tolerance.
+        solve_processes: processes that solve the guesses side by side (:mod:`experts.solve_pool`);
+            ``1`` solves them in this process. A label does not depend on it (the guesses are
+            still taken in rank order), only its wall time; a labeling pool that already keeps
+            every core busy wants ``1``.
     """
 
     variant: str = "parm_star"
@@ -101,6 +105,7 @@ class ExpertConfig:
     max_cpu_time: float = 1.0
     tol: float = 1e-6
     deadline: float = 10.0
+    solve_processes: int = 1
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -130,6 +135,9 @@ class ExpertConfig:
             raise ValueError(f"fov_samples must be odd and >= 3 (Simpson's rule), got {self.fov_samples}")
         if not isinstance(self.extra_guesses, int) or self.extra_guesses < 0:
             raise ValueError(f"extra_guesses must be an integer >= 0, got {self.extra_guesses!r}")
+        processes = self.solve_processes
+        if isinstance(processes, bool) or not isinstance(processes, int) or processes < 1:
+            raise ValueError(f"solve_processes must be an integer >= 1, got {processes!r}")
         if self.obstacle_samples < 1 or self.max_iter < 1:
             raise ValueError("obstacle_samples and max_iter must be >= 1")
         for name in ("drone_size", "margin", "prediction_margin", "planning_radius", "deadline"):

@@ -27,6 +27,15 @@ class DeadlineExceeded(Exception):
     """The work was not done by the deadline (it may still finish in the background)."""
 
 
+def wait_for(future: Future[T], deadline: float) -> T:
+    """The future's result, or :class:`DeadlineExceeded` once ``time.perf_counter()`` passes
+    ``deadline``; the future's exception is raised here."""
+    try:
+        return future.result(timeout=max(0.0, deadline - time.perf_counter()))
+    except TimeoutError:
+        raise DeadlineExceeded from None
+
+
 class Worker:
     """One daemon thread that runs submitted functions in order."""
 
@@ -45,11 +54,7 @@ class Worker:
     def run(self, fn: Callable[[], T], deadline: float) -> T:
         """``fn()``'s result, or :class:`DeadlineExceeded` once ``time.perf_counter()`` passes
         ``deadline``; an exception of ``fn`` is raised here."""
-        future = self.submit(fn)
-        try:
-            return future.result(timeout=max(0.0, deadline - time.perf_counter()))
-        except TimeoutError:
-            raise DeadlineExceeded from None
+        return wait_for(self.submit(fn), deadline)
 
     def _loop(self) -> None:
         while True:

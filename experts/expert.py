@@ -3,23 +3,28 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from concurrent.futures import Future
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from experts.config import ExpertConfig
-from experts.deadline import DeadlineExceeded, Worker
+from experts.deadline import DeadlineExceeded, Worker, wait_for
 from experts.guesses import (
     MAX_GUESSES,
     guess_ctrl,
     position_guesses,
     separating_planes,
+    slot_boxes,
     total_time_guess,
     yaw_guess,
 )
 from experts.nlp import NUM_FREE, Solution, TrajectoryNLP
 from experts.scene import Scene, inflated_half_sizes, scene_from_observation, within_planning_radius
+from experts.solve_pool import SolvePool
 from primer_env.core.bspline import BSpline
 from primer_env.core.trajectory import (
     ACTION_DIM,
@@ -87,9 +92,26 @@ class Expert:
         self.cfg = config or ExpertConfig()
         self._nlps: dict[tuple[int, int], TrajectoryNLP] = {}
         self._worker: Worker | None = None  # made on first use: a thread does not pickle
+        self._pool: SolvePool | None = None  # likewise, with cfg.solve_processes > 1
 
     def __getstate__(self) -> dict:
-        return {"cfg": self.cfg, "_nlps": {}, "_worker": None}
+        return {"cfg": self.cfg, "_nlps": {}, "_worker": None, "_pool": None}
+
+    def _runner(self) -> _InThread | SolvePool:
+        """Where guesses are solved: this process's CasADi thread, or the solve processes."""
+        if self.cfg.solve_processes == 1:
+            assert self._worker is not None
+            return _InThread(self._worker)
+        if self._pool is None:
+            self._pool = SolvePool(self.cfg, self.cfg.solve_processes)
+        return self._pool
+
+    def close(self) -> None:
+        """End the solve processes now (``solve_processes > 1``; otherwise they end with the
+        expert or the interpreter). The next solve starts new ones."""
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
 
     def nlp(self, num_obstacles: int, num_agents: int) -> TrajectoryNLP:
         """The compiled problem for this many slots (built on first use, then reused)."""
@@ -151,10 +173,9 @@ class Expert:
         # clearest of the slots (the role of the original's graph search), then the shortest; the
         # shorter moves are fallbacks for when the far ones fail.
         candidates = []
+        boxes = slot_boxes(total_t, ctrl, half, speed, cfg.obstacle_samples)
         for free in position_guesses(scene.goal, MAX_GUESSES, total_t, cfg.limits.v):
-            planes, blocked = separating_planes(
-                guess_ctrl(scene.start, free, total_t), total_t, ctrl, half, speed, cfg.obstacle_samples
-            )
+            planes, blocked = separating_planes(guess_ctrl(scene.start, free, total_t), boxes)
             to_goal = round(float(np.linalg.norm(free[-1] - scene.goal)), 1)
             length = float(np.sum(np.linalg.norm(np.diff(np.vstack([np.zeros(3), free]), axis=0), axis=1)))
             candidates.append((to_goal, blocked, length, free, planes))
@@ -170,33 +191,55 @@ class Expert:
         # next guess's converged solution (from rest, where the straight guess can stall).
         budget = cfg.num_trajs + cfg.extra_guesses
         order = candidates[:budget] + sorted(candidates[budget:], key=lambda c: (c[1], c[0]))[:1]
-        for tried, (*_, free, planes) in enumerate(order):
-            converged = sum(status == "optimal" for *_, status in _distinct(found))
-            if converged >= cfg.num_trajs or (tried >= budget and found):
-                break
-            x0 = np.concatenate([free.ravel(), np.full(6, yaw)])
-            if nlp.star:  # T and the planes are decision variables: the guess starts them
-                x0 = np.concatenate([x0, [total_t], planes])
+        fixed_part = (scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed)
+
+        def start_solve(rank: int) -> Any:
+            """Hand guess ``rank`` to the runner (``None``: PARM's fixed planes leave no room)."""
+            *_, free, planes = order[rank]
             fixed = {} if nlp.star else {"total_time": total_t, "planes": planes}
-            params = nlp.pack_params(
-                scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed, **fixed
-            )
-            if not nlp.relaxation_feasible(params):  # PARM: its fixed planes leave no room
-                statuses.append("infeasible")
-                messages.append("Infeasible_Linear_Relaxation")
-                continue
-            try:
-                sol = self._worker.run(lambda x0=x0, params=params: nlp.solve(x0, params), deadline)
-            except DeadlineExceeded:
-                statuses.append("timeout")
-                messages.append("Deadline_Reached")
-                late = True
-                break
-            statuses.append(sol.status)
-            messages.append(sol.return_status)
-            action = self.to_action(sol, total_t)
-            if sol.status in ("optimal", "feasible") and np.all(np.abs(action) <= 1.0 + 1e-6):
-                found.append((sol.cost, np.clip(action, -1.0, 1.0), sol.status))
+            params = nlp.pack_params(*fixed_part, **fixed)
+            if not nlp.relaxation_feasible(params):
+                return None
+            return runner.submit(nlp, nlp.initial_point(free, yaw, total_t, planes), params)
+
+        # With several solve processes the next guesses start whenever a process is idle, but
+        # the results are read in rank order and the search stops where one process would have
+        # stopped: the label is the same.
+        runner = self._runner()
+        started_solves: dict[int, Any] = {}
+        ahead = 0  # the next rank to start
+
+        def refill(needed: int) -> None:
+            nonlocal ahead
+            while ahead < len(order) and (ahead <= needed or runner.idle() > 0):
+                started_solves[ahead] = start_solve(ahead)
+                ahead += 1
+
+        try:
+            for tried in range(len(order)):
+                converged = sum(status == "optimal" for *_, status in _distinct(found))
+                if converged >= cfg.num_trajs or (tried >= budget and found):
+                    break
+                refill(tried)
+                handle = started_solves.pop(tried)
+                if handle is None:
+                    statuses.append("infeasible")
+                    messages.append("Infeasible_Linear_Relaxation")
+                    continue
+                try:
+                    sol = runner.result(handle, deadline, lambda tried=tried: refill(tried))
+                except DeadlineExceeded:
+                    statuses.append("timeout")
+                    messages.append("Deadline_Reached")
+                    late = True
+                    break
+                statuses.append(sol.status)
+                messages.append(sol.return_status)
+                action = self.to_action(sol, total_t)
+                if sol.status in ("optimal", "feasible") and np.all(np.abs(action) <= 1.0 + 1e-6):
+                    found.append((sol.cost, np.clip(action, -1.0, 1.0), sol.status))
+        finally:
+            runner.stop_all()  # the solves started ahead and not needed
         kept = _distinct(found)[: cfg.num_trajs]
         if kept:
             status = "optimal" if any(s == "optimal" for _, _, s in kept) else "feasible"
@@ -225,6 +268,27 @@ class Expert:
         action[15:21] = x[15:21] / YAW_SCALE
         action[21] = action_from_duration(duration)
         return action  # callers accept it within [-1, 1] up to the solver's round-off
+
+
+class _InThread:
+    """Guesses solved one at a time on the expert's CasADi thread (``solve_processes=1``); a
+    solve still running at the deadline finishes there and its result is dropped. It is never
+    idle for a guess ahead of need."""
+
+    def __init__(self, worker: Worker) -> None:
+        self._worker = worker
+
+    def submit(self, nlp: TrajectoryNLP, x0: FloatArray, params: FloatArray) -> Future[Solution]:
+        return self._worker.submit(lambda: nlp.solve(x0, params))
+
+    def idle(self) -> int:
+        return 0
+
+    def result(self, future: Future[Solution], deadline: float, refill: Callable[[], None]) -> Solution:
+        return wait_for(future, deadline)
+
+    def stop_all(self) -> None:
+        pass
 
 
 def distinct(a: FloatArray, b: FloatArray) -> bool:

@@ -17,6 +17,7 @@ from primer_env.core.trajectory import NUM_SEG, POS_DEGREE, T_MAX, T_MIN, FlatSt
 from primer_env.observation import HORIZON
 
 FloatArray = NDArray[np.float64]
+_CORNERS = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T.astype(float)
 _BULGE = np.array([0.35, 0.8, 1.0, 0.8, 0.0])  # q3..q7: the detour's profile, zero at the goal
 
 
@@ -130,49 +131,46 @@ def guess_ctrl(start: FlatState, free: FloatArray, total_time: float) -> FloatAr
     return np.vstack([q_start, free, free[-1], free[-1]])
 
 
-def separating_planes(
-    ctrl: FloatArray,
-    total_time: float,
-    slot_ctrl: FloatArray,
-    half: FloatArray,
-    speed: FloatArray,
-    samples: int,
-) -> tuple[FloatArray, int]:
-    """One plane ``(n, d)`` per (slot, segment) with ``n.x + d <= -1`` on the guess's segment
-    and ``n.w + d >= 1`` on the slot's inflated box where the two are separable along the line
-    between their centres; elsewhere the plane through the box's near face (PARM then has to push
-    the trajectory out); the last plane of each slot is for the hover at the end point from
-    ``total_time`` to the horizon. Returns the planes ``(slots * (NUM_SEG + 1) * 4,)`` and how many
-    (slot, piece) pairs of the guess were not separable (its collisions, roughly).
+def slot_boxes(
+    total_time: float, slot_ctrl: FloatArray, half: FloatArray, speed: FloatArray, samples: int
+) -> FloatArray:
+    """The corners of each slot's inflated boxes that a separating plane must clear, per
+    (slot, piece): ``(slots, NUM_SEG + 1, samples * 8, 3)``. A piece is a segment of the plan
+    (``total_time / NUM_SEG`` long), or the hover at its end point from ``total_time`` to the
+    horizon; each box is grown by the slot's motion over its share of the piece. They depend on
+    the plan's duration only, so every guess of one duration shares them."""
+    t0 = np.append(np.arange(NUM_SEG) * total_time / NUM_SEG, total_time)
+    span = np.append(np.full(NUM_SEG, total_time / NUM_SEG), HORIZON - total_time)
+    times = t0[:, None] + span[:, None] * (np.arange(samples) + 0.5) / samples  # (pieces, samples)
+    out = np.empty((len(slot_ctrl), NUM_SEG + 1, samples, 8, 3))
+    for o, c in enumerate(slot_ctrl):
+        centres = BSpline(c, POS_DEGREE, HORIZON)(times.ravel()).reshape(NUM_SEG + 1, samples, 1, 3)
+        grow = half[o] + speed[o] * (span / samples / 2.0)[:, None]  # (pieces, 3)
+        out[o] = centres + _CORNERS[None, None] * grow[:, None, None, :]
+    return out.reshape(len(slot_ctrl), NUM_SEG + 1, samples * 8, 3)
+
+
+def separating_planes(ctrl: FloatArray, boxes: FloatArray) -> tuple[FloatArray, int]:
+    """One plane ``(n, d)`` per (slot, piece) with ``n.x + d <= -1`` on the guess's piece (a
+    segment's Bernstein points, or the end point for the hover) and ``n.w + d >= 1`` on the slot's
+    boxes (``boxes`` from :func:`slot_boxes`) where the two are separable along the line between
+    their centres; elsewhere the plane through the boxes' near face (PARM then has to push the
+    trajectory out). Returns the planes ``(slots * (NUM_SEG + 1) * 4,)`` and how many (slot,
+    piece) pairs of the guess were not separable (its collisions, roughly).
     """
     bez = np.einsum(
         "jab,jbd->jad",
         bezier_matrices(POS_DEGREE, NUM_SEG, 1)[:, 0],
         np.stack([ctrl[j : j + 4] for j in range(NUM_SEG)]),
-    )  # (7, 4, 3)
-    h = total_time / NUM_SEG
-    corners = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
-    planes = np.zeros((len(slot_ctrl), NUM_SEG + 1, 4))
-    blocked = 0
-    for o, c in enumerate(slot_ctrl):
-        spline = BSpline(c, POS_DEGREE, HORIZON)
-        for j in range(NUM_SEG + 1):
-            if j < NUM_SEG:  # a segment, then the hover at the end point until the horizon
-                t0, span, traj = total_time * j / NUM_SEG, h, bez[j]
-            else:
-                t0, span, traj = total_time, HORIZON - total_time, ctrl[-1:]
-            times = t0 + span * (np.arange(samples) + 0.5) / samples
-            grow = half[o] + speed[o] * (span / samples / 2.0)
-            verts = (spline(times)[:, None, :] + corners[None] * grow).reshape(-1, 3)
-            n_hat = verts.mean(axis=0) - traj.mean(axis=0)
-            n_hat /= max(float(np.linalg.norm(n_hat)), 1e-9)
-            p_traj, p_obst = float((traj @ n_hat).max()), float((verts @ n_hat).min())
-            gap = p_obst - p_traj
-            if gap > 1e-3:
-                scale, mid = 2.0 / gap, 0.5 * (p_traj + p_obst)
-            else:
-                scale, mid = 2.0 / 0.05, p_obst - 0.025
-                blocked += 1
-            planes[o, j, :3] = n_hat * scale
-            planes[o, j, 3] = -mid * scale
-    return planes.ravel(), blocked
+    )  # (segments, 4, 3)
+    pieces = np.concatenate([bez, np.broadcast_to(ctrl[-1], (1, 4, 3))])  # (pieces, 4, 3)
+    n_hat = boxes.mean(axis=2) - pieces.mean(axis=1)[None]  # (slots, pieces, 3)
+    n_hat /= np.maximum(np.linalg.norm(n_hat, axis=2, keepdims=True), 1e-9)
+    p_traj = np.einsum("jkd,ojd->ojk", pieces, n_hat).max(axis=2)
+    p_obst = np.einsum("ojkd,ojd->ojk", boxes, n_hat).min(axis=2)
+    gap = p_obst - p_traj
+    separable = gap > 1e-3
+    scale = np.where(separable, 2.0 / np.where(separable, gap, 1.0), 2.0 / 0.05)
+    mid = np.where(separable, 0.5 * (p_traj + p_obst), p_obst - 0.025)
+    planes = np.concatenate([n_hat * scale[..., None], (-mid * scale)[..., None]], axis=2)
+    return planes.ravel(), int(np.sum(~separable))

@@ -98,17 +98,26 @@ class Solution:
     seconds: float
 
 
-def _spline_at(ctrl: ca.SX, t: ca.SX) -> ca.SX:
-    """Position (3,) of a cubic clamped B-spline over [0, HORIZON] with control points (10, 3)."""
-    mats = segment_matrices(POS_DEGREE, NUM_SEG)
+def _spline_at(coeffs: ca.SX, t: ca.SX) -> ca.SX:
+    """Position (3,) at time ``t`` of a cubic clamped B-spline over [0, HORIZON], given the power
+    coefficients of its segments (``(NUM_SEG * 4, 3)``, ascending powers of the local time, from
+    :func:`_power_coefficients`). The coefficients are data: computing them from the control
+    points inside the graph would redo that work at every evaluation and in every derivative."""
     s = ca.fmin(ca.fmax(t, 0.0), HORIZON) * (NUM_SEG / HORIZON)
     value = None
     for j in reversed(range(NUM_SEG)):
-        coeffs = ca.mtimes(ca.DM(mats[j]), ctrl[j : j + 4, :])  # (4, 3) power coefficients
+        c = coeffs[4 * j : 4 * j + 4, :]
         u = s - j
-        poly = coeffs[0, :] + u * (coeffs[1, :] + u * (coeffs[2, :] + u * coeffs[3, :]))
+        poly = c[0, :] + u * (c[1, :] + u * (c[2, :] + u * c[3, :]))
         value = poly if value is None else ca.if_else(s < j + 1, poly, value)
     return value.T
+
+
+def _power_coefficients(ctrl: FloatArray) -> FloatArray:
+    """Per-segment power coefficients ``(NUM_SEG * 4, 3)`` of a position spline with control
+    points ``(10, 3)``."""
+    mats = segment_matrices(POS_DEGREE, NUM_SEG)
+    return np.concatenate([mats[j] @ ctrl[j : j + 4] for j in range(NUM_SEG)])
 
 
 def _camera_axes(acc: ca.SX, yaw: ca.SX) -> tuple[ca.SX, ca.SX]:
@@ -147,13 +156,14 @@ class TrajectoryNLP:
         cfg, lim, w = self.cfg, self.cfg.limits, self.cfg.weights
         slots = self.slots
         n_planes = slots * PIECES * PLANE_DIM
-        # Parameters: start state, goal, per slot its predicted centre (10 x 3), inflated
-        # half-extent (3) and per-axis speed bound (3); PARM: T and the planes.
+        # Parameters: start state, goal, per slot its predicted centre (the power coefficients of
+        # its segments, 20 x 3), inflated half-extent (3) and per-axis speed bound (3); PARM: T
+        # and the planes.
         v0, a0, yd0, goal = ca.SX.sym("v0", 3), ca.SX.sym("a0", 3), ca.SX.sym("yd0"), ca.SX.sym("goal", 3)
-        slot_ctrl = [ca.SX.sym(f"ctrl{i}", 10, 3) for i in range(slots)]
+        slot_coef = [ca.SX.sym(f"coef{i}", NUM_SEG * 4, 3) for i in range(slots)]
         half = ca.SX.sym("half", slots, 3)
         speed = ca.SX.sym("speed", slots, 3)
-        params = [v0, a0, yd0, goal, *[ca.vec(c) for c in slot_ctrl], ca.vec(half), ca.vec(speed)]
+        params = [v0, a0, yd0, goal, *[ca.vec(c) for c in slot_coef], ca.vec(half), ca.vec(speed)]
         free = ca.SX.sym("free", NUM_FREE)
         if self.star:
             total_t, planes = ca.SX.sym("T"), ca.SX.sym("planes", n_planes)
@@ -234,7 +244,7 @@ class TrajectoryNLP:
                 t0, span = (total_t * j / NUM_SEG, h) if j < NUM_SEG else (total_t, HORIZON - total_t)
                 grow = half[o, :].T + speed[o, :].T * (span / samples / 2.0)
                 for s in range(samples):
-                    centre = _spline_at(slot_ctrl[o], t0 + span * (s + 0.5) / samples)
+                    centre = _spline_at(slot_coef[o], t0 + span * (s + 0.5) / samples)
                     for corner in _CORNERS:
                         g.append(ca.dot(n, centre + ca.DM(corner) * grow) + d)
                         lbg.append(1.0)
@@ -261,7 +271,7 @@ class TrajectoryNLP:
                 yaw = yc[j][0] + u * (yc[j][1] + u * yc[j][2])
                 axis, up = _camera_axes(acc, yaw)
                 for o in range(self.num_obstacles):
-                    rel = _spline_at(slot_ctrl[o], tau * total_t) - pos
+                    rel = _spline_at(slot_coef[o], tau * total_t) - pos
                     dist2 = ca.sumsqr(rel) + 1e-9
                     if stretch:  # the elliptic cone; without it the graph is the circular cone's
                         dist2 = dist2 + stretch * ca.dot(up, rel) ** 2
@@ -309,7 +319,7 @@ class TrajectoryNLP:
     ) -> FloatArray:
         """The parameter vector, in the order the NLP was built with."""
         parts = [np.ravel(v0), np.ravel(a0), [yaw_rate0], np.ravel(goal)]
-        parts += [np.ravel(c, order="F") for c in slot_ctrl]  # CasADi vec() is column-major
+        parts += [np.ravel(_power_coefficients(c), order="F") for c in slot_ctrl]  # vec(): by column
         parts += [np.ravel(half, order="F"), np.ravel(speed, order="F")]
         if not self.star:
             if total_time is None or planes is None:
@@ -321,6 +331,15 @@ class TrajectoryNLP:
                 f"parameter vector has {out.size} entries, the NLP expects {sum(self._param_sizes)}"
             )
         return out
+
+    def initial_point(
+        self, free: FloatArray, yaw: float, total_time: float, planes: FloatArray
+    ) -> FloatArray:
+        """IPOPT's starting point from a guess: the free position control points ``(5, 3)``, one
+        yaw for all the yaw control points and, for PARM*, the duration and the planes ``(n, d)``
+        (``(slots * PIECES * 4,)``, as :func:`experts.guesses.separating_planes` gives them)."""
+        x0 = np.concatenate([np.ravel(free), np.full(6, yaw)])
+        return np.concatenate([x0, [total_time], np.ravel(planes)]) if self.star else x0
 
     def relaxation_feasible(self, params: FloatArray) -> bool:
         """Whether the constraints that are linear in the decision variables can all hold (within

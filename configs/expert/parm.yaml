@@ -21,3 +21,4 @@ max_iter: 200
 max_cpu_time: 1.0       # s per IPOPT solve -> status "timeout"
 tol: 1.0e-6
 deadline: 10.0          # s per label, problem building and every solve included
+solve_processes: 1      # processes solving the guesses side by side (same labels; 1 where every core labels)

@@ -13,5 +13,5 @@ def test_bench_cli_writes_every_row(tmp_path) -> None:
         for line in out.read_text().splitlines()
         if line.startswith("| 1 agent") or line.startswith("| 3 agents")
     ]
-    assert len(rows) == 8  # 2 envs x (PARM, PARM*) x (1, 6 trajectories)
+    assert len(rows) == 12  # 2 envs x (PARM, PARM*) x (1 trajectory, 6 on one core, 6 on two)
     assert all("nan" not in row for row in rows)
