@@ -54,6 +54,8 @@ class PlannerConfig:
         elliptic_fov: measure the FOV term in the frustum's elliptic cone (``None``: the planner's own).
         device: where the student's networks run: ``cpu`` (default), ``cuda`` or ``auto``
             (fp32 only on a GPU; :class:`~primer_il.inference.InferencePolicy`).
+        solve_processes: the processes an expert solves its guesses in (``None``: its config's;
+            ``ExpertConfig.solve_processes``).
     """
 
     name: str = "primer"
@@ -73,6 +75,7 @@ class PlannerConfig:
     prediction_margin: float | None = None
     elliptic_fov: bool | None = None
     device: str = "cpu"
+    solve_processes: int | None = None
 
 
 def build_planner(
@@ -102,6 +105,8 @@ def expert_config(config: PlannerConfig | str) -> ExpertConfig:
     data = OmegaConf.to_container(OmegaConf.load(config_dir() / "expert" / f"{cfg.name}.yaml"))
     data["weights"] = {**data.get("weights", {}), **given(cfg.weights)}
     data.update(_cost_options(cfg))
+    if cfg.solve_processes is not None:
+        data["solve_processes"] = cfg.solve_processes
     return ExpertConfig.from_dict({**data, "num_trajs": 1 if cfg.num_trajs is None else cfg.num_trajs})
 
 
@@ -115,6 +120,11 @@ def _student(cfg: PlannerConfig, env: EnvConfig) -> Planner:
     from primer_il.checkpoint import load_policy
     from primer_il.planner import CLEARANCE, COMPANIONS, MIRROR, REFINE, SMOOTHING, StudentPlanner
 
+    if cfg.solve_processes is not None:
+        raise ValueError(
+            f"solve_processes={cfg.solve_processes!r} set for planner primer: it is an option of the "
+            "experts (planner=parm or parm_star); leave it unset for the student"
+        )
     weights, options = given(cfg.weights), _cost_options(cfg)
     selection = None
     if weights or options:
@@ -153,7 +163,8 @@ def _expert(cfg: PlannerConfig, env: EnvConfig) -> Planner:
     student_only = {
         f.name
         for f in dataclasses.fields(PlannerConfig)
-        if f.name not in ("name", "num_trajs", "weights", "prediction_margin", "elliptic_fov")
+        if f.name
+        not in ("name", "num_trajs", "weights", "prediction_margin", "elliptic_fov", "solve_processes")
     }
     default = PlannerConfig(name=cfg.name)
     changed = sorted(name for name in student_only if getattr(cfg, name) != getattr(default, name))

@@ -46,7 +46,9 @@ class PlannerSpec:
 class SuiteSchema:
     """Fields of the suite files (each suite reads the ones it needs). ``seeds``: episodes per
     cell of a full run (``None``: :data:`DEFAULT_SEEDS`); ``quick.seeds`` replaces it in a quick
-    run, and the command's ``seeds=`` in a full one."""
+    run, and the command's ``seeds=`` in a full one. ``expert_processes``: the processes an
+    expert solves its guesses in (``ExpertConfig.solve_processes``; the labels do not depend on
+    it, the compute time, which measured latency flies with, does)."""
 
     name: str = "paper_multi"
     seeds: int | None = None
@@ -61,6 +63,7 @@ class SuiteSchema:
     obstacles: list[int] = field(default_factory=lambda: [2, 4, 8, 16])
     radius_per_drone: float = 0.25
     expert_max_drones: int = 3
+    expert_processes: int = 1
     video: bool = False
     quick: dict[str, Any] = field(default_factory=dict)
 
@@ -123,6 +126,7 @@ class SuiteSettings:
     obstacles: list[int]
     radius_per_drone: float
     expert_max_drones: int
+    expert_processes: int
     video: bool
     quick: bool
     publish: bool
@@ -210,6 +214,8 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         raise ValueError(
             f"suite.expert_max_drones must be an integer >= 0, got {suite['expert_max_drones']!r}"
         )
+    if not _is_count(suite["expert_processes"]):
+        raise ValueError(f"suite.expert_processes must be an integer >= 1, got {suite['expert_processes']!r}")
     return SuiteSettings(
         name=str(suite["name"]),
         env=env,
@@ -229,6 +235,7 @@ def settings(cfg: BenchmarkConfig | dict) -> SuiteSettings:
         obstacles=_positive_ints("obstacles", suite["obstacles"]),
         radius_per_drone=float(suite["radius_per_drone"]),
         expert_max_drones=suite["expert_max_drones"],
+        expert_processes=suite["expert_processes"],
         video=bool(suite["video"]),
         quick=quick,
         publish=publish,

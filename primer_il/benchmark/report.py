@@ -141,7 +141,11 @@ def write(out: Path, s: SuiteSettings, result: SuiteResult, command: str, figure
         "",
         f"{sample}; student: {payload['checkpoint']}, "
         f"MLP precision {s.precision}, {_candidates()}{_options(s)}; machine: {payload['machine']}, "
-        "one thread per planner.",
+        + (
+            "one thread per planner."
+            if s.expert_processes == 1
+            else f"one thread for the student, {s.expert_processes} solve processes for an expert."
+        ),
         "",
         "## Ours",
         "",

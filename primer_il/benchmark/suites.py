@@ -83,8 +83,12 @@ def fly_cell(
     """The episodes of one (environment, planner) cell, flying only those not in ``log``."""
     todo = [seed for seed in s.seeds if log.get(key, seed) is None]
     if todo:
-        config = student_config(s) if spec.name == "primer" else spec.name
-        planner = build_planner(config, EnvConfig(**env_fields), num_trajs=spec.trajs)
+        if spec.name == "primer":
+            planner = build_planner(student_config(s), EnvConfig(**env_fields), num_trajs=spec.trajs)
+        else:
+            planner = build_planner(
+                spec.name, EnvConfig(**env_fields), num_trajs=spec.trajs, solve_processes=s.expert_processes
+            )
 
         statuses = getattr(planner, "solve_statuses", None)  # an expert's IPOPT runs by status
 

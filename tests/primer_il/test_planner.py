@@ -150,3 +150,10 @@ def test_companions_add_their_candidates_after_the_main_networks(scene, policy, 
     assert len(build_planner(PlannerConfig(companions=[])).networks) == 1
     with pytest.raises(FileNotFoundError, match=r"missing\.pt"):
         build_planner(PlannerConfig(companions=[str(tmp_path / "missing.pt")]))
+
+
+def test_solve_processes_reach_an_expert_and_are_refused_for_the_student():
+    assert build_planner("parm", solve_processes=2).expert.cfg.solve_processes == 2
+    assert build_planner("parm").expert.cfg.solve_processes == 1  # configs/expert/parm.yaml's
+    with pytest.raises(ValueError, match="solve_processes=2 set for planner primer"):
+        build_planner("primer", solve_processes=2)

@@ -21,6 +21,7 @@ planners:
   - {name: parm_star, trajs: 1}
   - {name: parm_star, trajs: 6}
   - {name: primer, trajs: 6}
+expert_processes: 2      # an expert solves its guesses in 2 processes (the labels are those of 1)
 video: true
 quick:
   seeds: 2

@@ -100,3 +100,11 @@ def test_quick_keeps_a_suite_field_given_on_the_command_line(override, field, ex
     assert value == expected
     untouched = settings(compose_config([f"suite={suite}", "quick=true"]))
     assert getattr(untouched, field) != getattr(s, field)  # quick's own value otherwise
+
+
+def test_the_experts_solve_processes_are_a_checked_suite_field():
+    assert settings(_data()).expert_processes == 1
+    assert settings(_data(suite={**_data()["suite"], "expert_processes": 2})).expert_processes == 2
+    for bad in (0, 1.5, True):
+        with pytest.raises(ValueError, match=r"suite\.expert_processes must be an integer >= 1"):
+            settings(_data(suite={**_data()["suite"], "expert_processes": bad}))
