@@ -183,12 +183,12 @@ class Expert:
         found: list[tuple[float, FloatArray, str]] = []
         statuses, messages = [], []
         late = False  # the deadline cut the search short
-        # Solve in rank order until num_trajs distinct converged solutions, trying a few more guesses
-        # when some fail or repeat another; if all of those fail, the clearest remaining guess gets
-        # one last try. A solve
-        # cut short by the iteration budget whose iterate meets every constraint ("feasible") is
-        # kept, but does not stop the search: such iterates were seen at 60-500x the cost of the
-        # next guess's converged solution (from rest, where the straight guess can stall).
+        # Solve in rank order until num_trajs distinct converged solutions, trying a few more
+        # guesses when some fail or repeat another; if all of those fail, the clearest remaining
+        # guess gets one last try. A solve cut short by the iteration budget whose iterate meets
+        # every constraint ("feasible") is kept, but does not stop the search: such iterates were
+        # seen at 60-500x the cost of the next guess's converged solution (from rest, where the
+        # straight guess can stall).
         budget = cfg.num_trajs + cfg.extra_guesses
         order = candidates[:budget] + sorted(candidates[budget:], key=lambda c: (c[1], c[0]))[:1]
         fixed_part = (scene.start.v, scene.start.a, scene.start.yaw_rate, scene.goal, ctrl, half, speed)
