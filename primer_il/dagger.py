@@ -405,7 +405,8 @@ class DaggerRun:
 
                 def count(n: int) -> None:
                     labels[0] += n
-                    bar.postfix(f"{labels[0]} labels")
+                    rate = labels[0] / max(time.perf_counter() - started, 1e-9)
+                    bar.postfix(f"{labels[0]} labels, {rate:.1f} labels/s")
 
                 arrays, stats = collect(
                     variants, seeds, self.executor, student, beta, rng, self.s.expert.num_trajs,
