@@ -23,6 +23,9 @@ from primer_il.faults import kill_point
 from primer_il.planner import StudentPlanner
 from primer_il.policy import stack_slots
 
+#: Observations labeled together when no label decides an action (``beta == 0``).
+LABEL_BATCH = 64
+
 
 @dataclass
 class RoundStats:
@@ -86,8 +89,13 @@ def collect(
     ``env_kwargs`` is one environment's arguments, or a list of variants: parallel environment
     ``i`` is built from variant ``i % len(variants)`` (slot sets are zero-padded to one width).
 
-    ``on_step(n)`` is called after each step with the number of labels it made, ``on_episode()``
+    ``on_step(n)`` is called after each step with the number of labels it recorded, ``on_episode()``
     after each finished episode (progress bars).
+
+    With ``beta == 0`` the student flies every decision and a label decides nothing in the
+    episode, so the observations are labeled in batches of :data:`LABEL_BATCH` across steps
+    and environments: spread over many states, a batch keeps every worker busy, where one step's
+    few states leave workers waiting on the slowest. The data are the same, in the same order.
     """
     if not 0.0 <= beta <= 1.0:
         raise ValueError(f"beta must be in [0, 1], got {beta}")
@@ -107,7 +115,23 @@ def collect(
 
     for i in range(len(envs)):
         start(i)
+    deferred = beta == 0.0
+    unlabeled: list[dict] = []
+
+    def record(obs: dict, label: Label) -> None:
+        buffer.add(obs, label)
+        stats.labels += 1
+        stats.failures += not label.ok
+        stats.solve_times.append(label.solve_time)
+
+    def label_all() -> None:
+        for obs, label in zip(unlabeled, executor.map(unlabeled), strict=True):
+            record(obs, label)
+        unlabeled.clear()
+        kill_point("labeling")
+
     while any(s is not None for s in state):
+        labeled_before = stats.labels
         due = [
             (i, agent)
             for i, s in enumerate(state)
@@ -116,17 +140,21 @@ def collect(
             if s[1][agent]["decision_due"]
         ]
         observations = [state[i][0][agent] for i, agent in due]  # type: ignore[index]
-        labels = executor.map(observations) if observations else []
-        kill_point("labeling")
+        if deferred:
+            unlabeled.extend(observations)
+            labels: list[Label | None] = [None] * len(observations)
+            if len(unlabeled) >= LABEL_BATCH:
+                label_all()
+        else:
+            labels = executor.map(observations) if observations else []
+            kill_point("labeling")
         candidates = student.propose(observations) if student is not None and observations else None
         actions: list[dict[str, np.ndarray]] = [{} for _ in envs]
         for n, ((i, agent), obs, label) in enumerate(zip(due, observations, labels, strict=True)):
-            buffer.add(obs, label)
-            stats.labels += 1
-            stats.failures += not label.ok
-            stats.solve_times.append(label.solve_time)
+            if label is not None:
+                record(obs, label)
             use_expert = rng.random() < beta
-            if candidates is not None and (not use_expert or not label.ok):
+            if candidates is not None and (label is None or not use_expert or not label.ok):
                 action = student.choose(obs, candidates[n])  # type: ignore[union-attr]
                 if action is not None:  # None: the student keeps the committed plan
                     actions[i][agent] = action
@@ -145,8 +173,13 @@ def collect(
                 if on_episode is not None:
                     on_episode()
         if on_step is not None:
-            on_step(len(due))
+            on_step(stats.labels - labeled_before)
         kill_point("rollout")
+    if unlabeled:
+        labeled_before = stats.labels
+        label_all()
+        if on_step is not None:
+            on_step(stats.labels - labeled_before)
     for env in envs:
         env.close()
     return buffer.arrays(), stats

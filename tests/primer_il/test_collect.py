@@ -29,3 +29,27 @@ def test_variants_are_cycled_over_the_parallel_envs_and_slots_padded():
     assert filled.max() == 2 and filled.min() == 0  # both variants flew
     single = filled == 0
     assert np.all(arrays["agents"][single] == 0.0)  # the padding is zeros with mask 0
+
+
+def test_labels_batched_across_steps_when_the_student_flies_give_the_same_data(monkeypatch):
+    import torch
+
+    import primer_il.collect as collect_module
+    from primer_il.planner import StudentPlanner
+    from primer_il.policy import StudentPolicy
+
+    torch.manual_seed(0)
+    student = StudentPlanner(StudentPolicy().eval())
+    env = dataclasses.asdict(EnvConfig(scenario="position_exchange", num_drones=2, max_time=1.5))
+    runs = {}
+    for batch in (1, 64):  # 1: each step's states labeled at that step, as with beta > 0
+        monkeypatch.setattr(collect_module, "LABEL_BATCH", batch)
+        steps = []
+        arrays, stats = collect(env, [5, 6, 7], StraightExecutor(), student, 0.0, np.random.default_rng(3),
+                                num_trajs=1, parallel_envs=2, on_step=steps.append)  # fmt: skip
+        runs[batch] = arrays, stats, steps
+    (a1, s1, steps1), (a64, s64, steps64) = runs[1], runs[64]
+    assert s1.labels == s64.labels == len(a1["own"]) == sum(steps1) == sum(steps64) > 64
+    assert a1.keys() == a64.keys() and all(np.array_equal(a1[k], a64[k]) for k in a1)
+    assert s1.episodes == s64.episodes and s1.student_decisions == s64.student_decisions
+    assert max(steps64) >= 64 > max(steps1)  # labels came in batches

@@ -25,7 +25,7 @@ KILLS = [
     ("manifest_write:1", 0, 0),
     ("state_write:1", 0, 0),  # round 0's shard is listed: it is retrained, not re-flown
     ("rollout:5", 1, 1),
-    ("labeling:3", 1, 1),
+    ("labeling:1", 1, 1),  # round 1 flies the student alone: its states are labeled in one batch
     ("checkpoint_write:1", 1, 1),
     ("checkpoint_write:2", 1, 2),  # the second checkpoint write of that process is policy.pt
 ]
