@@ -1,4 +1,4 @@
-# The default run, sized for a 2-core laptop (about 16 minutes; the shipped policy was trained with
+# The default run, sized for a 2-core laptop (about 15 minutes; the shipped policy was trained with
 # this config: docs/training.md). Every field of primer_il.dagger.DaggerConfig, equal to its
 # defaults (tests/primer_il/test_dagger_defaults.py).
 rounds: 12
