@@ -48,8 +48,12 @@ def test_labels_batched_across_steps_when_the_student_flies_give_the_same_data(m
         arrays, stats = collect(env, [5, 6, 7], StraightExecutor(), student, 0.0, np.random.default_rng(3),
                                 num_trajs=1, parallel_envs=2, on_step=steps.append)  # fmt: skip
         runs[batch] = arrays, stats, steps
-    (a1, s1, steps1), (a64, s64, steps64) = runs[1], runs[64]
-    assert s1.labels == s64.labels == len(a1["own"]) == sum(steps1) == sum(steps64) > 64
-    assert a1.keys() == a64.keys() and all(np.array_equal(a1[k], a64[k]) for k in a1)
-    assert s1.episodes == s64.episodes and s1.student_decisions == s64.student_decisions
-    assert max(steps64) >= 64 > max(steps1)  # labels came in batches
+    (each_step, each_stats, each_counts), (batched, batched_stats, batched_counts) = runs[1], runs[64]
+    assert each_stats.labels == batched_stats.labels == len(each_step["own"]) > 64
+    assert sum(each_counts) == sum(batched_counts) == each_stats.labels
+    assert each_step.keys() == batched.keys() and all(
+        np.array_equal(each_step[k], batched[k]) for k in batched
+    )
+    assert each_stats.episodes == batched_stats.episodes
+    assert each_stats.student_decisions == batched_stats.student_decisions
+    assert max(batched_counts) >= 64 > max(each_counts)  # labels came in batches
