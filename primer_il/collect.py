@@ -124,11 +124,14 @@ def collect(
         stats.failures += not label.ok
         stats.solve_times.append(label.solve_time)
 
-    def label_all() -> None:
-        for obs, label in zip(unlabeled, executor.map(unlabeled), strict=True):
+    def label_all() -> list[Label]:
+        """Label and record the observations waiting, in order."""
+        labels = executor.map(unlabeled) if unlabeled else []
+        for obs, label in zip(unlabeled, labels, strict=True):
             record(obs, label)
         unlabeled.clear()
         kill_point("labeling")
+        return labels
 
     while any(s is not None for s in state):
         labeled_before = stats.labels
@@ -140,19 +143,15 @@ def collect(
             if s[1][agent]["decision_due"]
         ]
         observations = [state[i][0][agent] for i, agent in due]  # type: ignore[index]
-        if deferred:
-            unlabeled.extend(observations)
-            labels: list[Label | None] = [None] * len(observations)
-            if len(unlabeled) >= LABEL_BATCH:
-                label_all()
-        else:
-            labels = executor.map(observations) if observations else []
-            kill_point("labeling")
+        unlabeled.extend(observations)
+        labels: list[Label | None] = [None] * len(observations)
+        if not deferred:
+            labels = list(label_all())
+        elif len(unlabeled) >= LABEL_BATCH:
+            label_all()
         candidates = student.propose(observations) if student is not None and observations else None
         actions: list[dict[str, np.ndarray]] = [{} for _ in envs]
         for n, ((i, agent), obs, label) in enumerate(zip(due, observations, labels, strict=True)):
-            if label is not None:
-                record(obs, label)
             use_expert = rng.random() < beta
             if candidates is not None and (label is None or not use_expert or not label.ok):
                 action = student.choose(obs, candidates[n])  # type: ignore[union-attr]
